@@ -1,0 +1,17 @@
+# The brake actuators and their supervision, one entry per axle.
+
+uint8 SUPERVISION_NONE = 0        # the controller has the valve
+uint8 SUPERVISION_STALE = 1       # valve back to demand because the command is stale
+uint8 SUPERVISION_VENT_TIMEOUT = 2  # valve back to demand because of the vent timer
+
+std_msgs/Header header            # stamp: simulated time t_k
+float64 demand_pressure           # the driver's demanded cylinder pressure (Pa)
+float64[] pressure                # brake-cylinder pressure per axle (Pa)
+float64[] pressure_command        # pressure command at the valve after supervision (Pa)
+float64[] torque                  # brake torque per axle (N m)
+float64[] vent_time               # time the axle has been venting continuously (s)
+uint8[] supervision               # per axle, one of SUPERVISION_* (-)
+SupervisionEvent[] events         # events raised at this step
+uint32 commands_rejected          # commands refused since the start (-)
+uint32 commands_clamped           # commands clamped since the start (-)
+uint32 commands_stale             # steps run on a stale command since the start (-)

@@ -1,0 +1,41 @@
+# Ground truth of the simulated vehicle at one control instant t_k.
+# SI units; track frame per REP 103: x along the centreline in the running direction, y left, z up.
+# Per-wheelset arrays all have one entry per wheelset, index 0 the leading wheelset.
+# "left"/"right" are seen in the running direction.
+
+std_msgs/Header header            # stamp: simulated time t_k; frame_id: "track"
+uint64 step                       # control step index k (-)
+
+float64 s                         # distance travelled along the track centreline (m)
+float64 v                         # vehicle speed along the track (m/s)
+float64 acceleration              # longitudinal acceleration dV/dt (m/s^2), negative when braking
+float64 curvature                 # signed track curvature at s, positive for a left-hand curve (1/m)
+float64 cant                      # cant angle at s, positive when the outer rail is higher (rad)
+float64 gradient                  # gradient angle at s, positive uphill (rad)
+
+float64[] y                       # lateral displacement from the track centreline, positive left (m)
+float64[] y_dot                   # lateral velocity (m/s)
+float64[] psi                     # yaw angle from the track tangent, positive counter-clockwise (rad)
+float64[] psi_dot                 # yaw rate (rad/s)
+float64[] omega_left              # spin speed of the left wheel (rad/s); equals omega_right on a solid axle
+float64[] omega_right             # spin speed of the right wheel (rad/s)
+
+float64[] creepage_x_left         # longitudinal creepage of the left wheel, positive in braking, 1 = locked (-)
+float64[] creepage_x_right        # longitudinal creepage of the right wheel, positive in braking (-)
+float64[] creepage_y              # lateral creepage, common to both wheels (-)
+float64[] creepage_spin_left      # spin creepage of the left wheel (1/m)
+float64[] creepage_spin_right     # spin creepage of the right wheel (1/m)
+float64[] creepage_resultant_left   # resultant creepage sqrt(cx^2 + cy^2) of the left wheel (-)
+float64[] creepage_resultant_right  # resultant creepage sqrt(cx^2 + cy^2) of the right wheel (-)
+
+float64[] force_x_left            # longitudinal creep force on the left wheel, track frame (N)
+float64[] force_x_right           # longitudinal creep force on the right wheel, track frame (N)
+float64[] force_y_left            # lateral creep force on the left wheel, track frame (N)
+float64[] force_y_right           # lateral creep force on the right wheel, track frame (N)
+float64[] normal_force_left       # normal (vertical) force on the left wheel (N)
+float64[] normal_force_right      # normal (vertical) force on the right wheel (N)
+
+float64[] mu_available_left       # adhesion coefficient available at the left contact at its slip speed (-)
+float64[] mu_available_right      # adhesion coefficient available at the right contact at its slip speed (-)
+float64[] slip_speed_left         # magnitude of the slip velocity at the left contact (m/s)
+float64[] slip_speed_right        # magnitude of the slip velocity at the right contact (m/s)
