@@ -1,0 +1,1 @@
+"""rail_abs_controller: wheel slide protection controllers and their plugin host."""

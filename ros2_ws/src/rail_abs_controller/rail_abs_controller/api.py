@@ -1,0 +1,112 @@
+"""The controller plugin interface: plain Python, no rclpy.
+
+A controller sees one `ControllerInput` per control period and answers with one
+`ControllerOutput`. The host node builds the input from messages and publishes the output, and the
+in-process runner of `rail_abs_sim` calls the same `step`, so one class serves both routes.
+
+Write your own controller by subclassing `Controller`, listing its parameters in `PARAMETERS`, and
+registering the class in the `rail_abs_controller.plugins` entry-point group.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar
+
+from rail_abs_controller.errors import ControllerParameterError
+
+MODE_APPLY = 0  # pressure follows the driver's demand
+MODE_HOLD = 1  # valve holds the present pressure
+MODE_VENT = 2  # valve vents the cylinder
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A controller parameter: default, range and meaning."""
+
+    default: float  # default value, in the unit of the description
+    minimum: float  # smallest allowed value
+    maximum: float  # largest allowed value
+    description: str  # meaning and unit
+
+
+@dataclass(frozen=True)
+class ControllerInput:
+    """What a controller sees at step k. Tuples hold one entry per axle."""
+
+    t: float  # simulated time of the state answered (s)
+    step: int  # step index k of the state answered (-)
+    v: float  # vehicle speed from the truth state (m/s)
+    acceleration: float  # vehicle longitudinal acceleration (m/s^2)
+    demand_pressure: float  # driver's demanded cylinder pressure (Pa)
+    wheel_radius: float  # nominal rolling radius r0 (m)
+    omega: tuple[float, ...]  # wheel spin speed per axle, mean of left and right (rad/s)
+    axle_speed_measured: tuple[float, ...]  # sensor axle speed per axle (rad/s)
+    creepage_x: tuple[float, ...]  # longitudinal creepage per axle, the larger wheel (-)
+    creepage_y: tuple[float, ...]  # lateral creepage per axle (-)
+    slip_resultant: tuple[float, ...]  # resultant creepage per axle, the larger wheel (-)
+    pressure: tuple[float, ...]  # present cylinder pressure per axle (Pa)
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """A controller's answer. Tuples hold one entry per axle."""
+
+    pressure: tuple[float, ...]  # commanded cylinder pressure (Pa), 0 <= p <= demand
+    mode: tuple[int, ...]  # valve mode, MODE_*
+    slip: tuple[float, ...]  # slip the controller acted on (-)
+    active: bool  # False below the cut-out speed (demand passed through)
+
+
+class Controller(ABC):
+    """Base of every controller plugin. Subclasses set NAME and PARAMETERS and define step()."""
+
+    NAME: ClassVar[str]
+    PARAMETERS: ClassVar[Mapping[str, ParamSpec]]
+
+    def __init__(self, n_axles: int, params: Mapping[str, float] | None = None) -> None:
+        if n_axles < 1:
+            msg = f"n_axles = {n_axles!r}: a controller needs at least one axle"
+            raise ControllerParameterError(msg)
+        self.n_axles = n_axles
+        self.params = resolve_params(self.NAME, self.PARAMETERS, params or {})
+
+    @abstractmethod
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        """Answer the state of step k with one pressure command per axle."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget internal state before a new run. Stateless controllers need not override."""
+
+    def threshold(self) -> float:
+        """The slip threshold reported in AbsStatus, or NaN where the controller has none."""
+        return float(self.params.get("threshold", math.nan))
+
+    def hysteresis(self) -> float:
+        """The hysteresis band reported in AbsStatus, or NaN where the controller has none."""
+        return float(self.params.get("hysteresis", math.nan))
+
+
+def resolve_params(
+    name: str, specs: Mapping[str, ParamSpec], given: Mapping[str, float]
+) -> dict[str, float]:
+    """Defaults overlaid with `given`; every value finite and inside its range."""
+    unknown = sorted(set(given) - set(specs))
+    if unknown:
+        msg = f"controller {name!r}: unknown parameter(s) {unknown}; allowed: {sorted(specs)}"
+        raise ControllerParameterError(msg)
+    values = {key: spec.default for key, spec in specs.items()}
+    for key, raw in given.items():
+        spec = specs[key]
+        value = float(raw)
+        if not (math.isfinite(value) and spec.minimum <= value <= spec.maximum):
+            msg = (
+                f"controller {name!r}: parameter {key} = {raw!r} is outside "
+                f"[{spec.minimum}, {spec.maximum}] ({spec.description})"
+            )
+            raise ControllerParameterError(msg)
+        values[key] = value
+    return values

@@ -1,0 +1,13 @@
+"""Error types of rail_abs_controller."""
+
+
+class ControllerError(Exception):
+    """Base class of every error this package raises."""
+
+
+class ControllerParameterError(ControllerError, ValueError):
+    """A controller parameter is missing, unknown or out of its allowed range."""
+
+
+class PluginNotFoundError(ControllerError, LookupError):
+    """No controller plugin is registered under the requested name."""

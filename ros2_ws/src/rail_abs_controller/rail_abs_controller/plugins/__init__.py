@@ -1,0 +1,1 @@
+"""Controller plugins shipped with rail_abs_controller."""

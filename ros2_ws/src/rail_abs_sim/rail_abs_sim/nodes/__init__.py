@@ -1,0 +1,1 @@
+"""ROS 2 nodes of rail_abs_sim: thin adapters over the model library."""
