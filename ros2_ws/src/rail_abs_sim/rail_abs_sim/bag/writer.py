@@ -1,0 +1,184 @@
+"""BagWriter: rosbag2 version 9 bags with MCAP storage and zstd chunk compression, via rosbags.
+
+The recorder node calls it with raw CDR bytes from rclpy raw subscriptions. The schemas keep the
+.msg comments (msgdef) and every topic carries offered_qos_profiles, which rosbag2 requires.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import Self
+
+from rosbags.interfaces import (
+    Connection,
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
+
+from .errors import BagExistsError, BagWriteError
+from .types import message_definition, typestore
+
+# rosbag2's "infinite" duration for deadline, lifespan and liveliness lease.
+INFINITE = QosTime(9223372036, 854775807)
+BEST_EFFORT_TOPICS = frozenset({"/clock"})
+
+
+def qos_profile(
+    *,
+    reliability: str = "reliable",
+    history: str = "keep_all",
+    depth: int = 0,
+    durability: str = "volatile",
+) -> Qos:
+    """A QoS profile as rosbag2 records it, from lower-case policy names like rclpy's."""
+    try:
+        return Qos(
+            history=QosHistory[history.upper()],
+            depth=depth,
+            reliability=QosReliability[reliability.upper()],
+            durability=QosDurability[durability.upper()],
+            deadline=INFINITE,
+            lifespan=INFINITE,
+            liveliness=QosLiveliness.AUTOMATIC,
+            liveliness_lease_duration=INFINITE,
+            avoid_ros_namespace_conventions=False,
+        )
+    except KeyError as err:
+        raise ValueError(f"unknown QoS policy value {err.args[0]!r}") from None
+
+
+def default_qos(topic: str) -> Qos:
+    """Reliable, keep-all, volatile; /clock best-effort keep-last 1 as rclpy's time source."""
+    if topic in BEST_EFFORT_TOPICS:
+        return qos_profile(reliability="best_effort", history="keep_last", depth=1)
+    return qos_profile()
+
+
+class BagWriter:
+    """Writes one rosbag2 bag (folder with metadata.yaml and one .mcap file). Never overwrites.
+
+    Usage::
+
+        with BagWriter(path) as bag:
+            bag.add_topic("/rail/truth/state", "rail_abs_msgs/msg/TruthState")
+            bag.write_raw("/rail/truth/state", stamp_ns, cdr_bytes)
+
+    The folder is created on construction. close() is idempotent and safe to call from a signal
+    handler: if the handler interrupts a write, the close happens as soon as that write ends.
+    Leaving the ``with`` block always closes (also on an exception), so the bag stays readable.
+    Writing after close raises BagWriteError.
+    """
+
+    def __init__(self, path: Path | str, *, compression: bool = True) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagExistsError(self.path)
+        writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression:
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        try:
+            writer.open()
+        except WriterError:
+            raise BagExistsError(self.path) from None
+        self._writer = writer
+        self._connections: dict[str, Connection] = {}
+        self._writing = False
+        self._close_requested = False
+        self._closed = False
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    @property
+    def topics(self) -> tuple[str, ...]:
+        return tuple(self._connections)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic so far (a fresh dict)."""
+        written = self._writer.counts
+        return {topic: written[conn.id] for topic, conn in self._connections.items()}
+
+    def add_topic(
+        self, topic: str, msgtype: str, qos: Qos | Mapping[str, object] | None = None
+    ) -> None:
+        """Register a topic. qos: a rosbags Qos, a mapping of qos_profile() arguments, or None
+        for default_qos(topic). msgtype is like 'rail_abs_msgs/msg/TruthState'."""
+        self._check_open()
+        if topic in self._connections:
+            raise BagWriteError(f"topic {topic} was added to bag {self.path} already")
+        profile = self._qos(topic, qos)
+        try:
+            msgdef = message_definition(msgtype)
+            rihs01 = typestore().hash_rihs01(msgtype)
+        except KeyError:
+            raise BagWriteError(f"unknown message type {msgtype} for topic {topic}") from None
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=[profile]
+        )
+
+    def write_raw(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
+        """Write one CDR-serialised message at bag time t_ns (simulated time, ns)."""
+        connection = self._connections.get(topic)
+        if connection is None or self._closed:
+            self._refuse(topic)
+        self._writing = True
+        try:
+            self._writer.write(connection, t_ns, data)  # type: ignore[arg-type]
+        finally:
+            self._writing = False
+            if self._close_requested:
+                self.close()
+
+    def write(self, topic: str, t_ns: int, msg: object) -> None:
+        """Serialise a rosbags message object of the topic's type and write it."""
+        connection = self._connections.get(topic)
+        if connection is None or self._closed:
+            self._refuse(topic)
+        assert connection is not None
+        self.write_raw(topic, t_ns, typestore().serialize_cdr(msg, connection.msgtype))
+
+    def close(self) -> None:
+        """Finish the MCAP file and write metadata.yaml. Idempotent."""
+        if self._closed:
+            return
+        if self._writing:
+            self._close_requested = True
+            return
+        self._closed = True
+        self._writer.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc_val: BaseException | None,
+        exc_tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagWriteError(f"bag {self.path} is closed")
+
+    def _refuse(self, topic: str) -> None:
+        self._check_open()
+        raise BagWriteError(f"topic {topic} was not added to bag {self.path}")
+
+    @staticmethod
+    def _qos(topic: str, qos: Qos | Mapping[str, object] | None) -> Qos:
+        if qos is None:
+            return default_qos(topic)
+        if isinstance(qos, Qos):
+            return qos
+        return qos_profile(**qos)  # type: ignore[arg-type]
