@@ -27,7 +27,9 @@ class BangBang(Controller):
     PARAMETERS = MappingProxyType(
         {
             "threshold": ParamSpec(0.18, 0.0, 1.0, "resultant creepage above which to vent (-)"),
-            "hysteresis": ParamSpec(0.02, 0.0, 1.0, "band below the threshold before re-applying (-)"),
+            "hysteresis": ParamSpec(
+                0.02, 0.0, 1.0, "band below the threshold before re-applying (-)"
+            ),
             "cutout_speed": ParamSpec(
                 1.0, 0.0, 20.0, "speed below which the controller passes the demand through (m/s)"
             ),

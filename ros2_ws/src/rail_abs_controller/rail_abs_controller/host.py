@@ -1,0 +1,166 @@
+"""The controller host node: runs any controller plugin behind the topic contract.
+
+It joins the plant's truth state, brake status and sensors with the driver's demand by exact
+stamp (the lock-step contract: everything for step k carries stamp t_k), builds a
+`ControllerInput`, calls the plugin's `step`, and publishes `rail/brake/command` with the answered
+stamp and `rail/abs/status`. A plugin that raises falls back to the driver's demand.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from functools import partial
+from typing import Any
+
+from rail_abs_msgs.msg import (
+    AbsStatus,
+    AxleSpeed,
+    BrakeCommand,
+    BrakeDemand,
+    BrakeStatus,
+    TruthState,
+)
+from rclpy.node import Node
+
+from rail_abs_controller import plugin_loader
+from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
+from rail_abs_controller.ros import LOSSLESS_QOS, declare_float, declare_str, spin_node
+
+_SOURCES = ("state", "demand", "status", "sensors")
+
+
+class ControllerHost(Node):
+    """Thin adapter: messages in, plugin step, messages out."""
+
+    def __init__(self, node_name: str, default_plugin: str) -> None:
+        super().__init__(node_name)
+        plugin_name = declare_str(
+            self, "plugin", default_plugin, "controller plugin: entry-point name or module:Class"
+        )
+        self._plugin_cls = plugin_loader.load(plugin_name)
+        self._plugin_params = {
+            key: declare_float(
+                self, key, spec.default, spec.description, spec.minimum, spec.maximum
+            )
+            for key, spec in self._plugin_cls.PARAMETERS.items()
+        }
+        self._wheel_radius = declare_float(
+            self, "wheel_radius", 0.42, "nominal wheel rolling radius r0 (m)", 0.1, 1.5
+        )
+        self._plugin_cls(1, self._plugin_params)  # validate parameters before any message
+        self._controller: Controller | None = None
+        self._pending: dict[int, dict[str, Any]] = {}
+        self._faulted = False
+        self._pub_command = self.create_publisher(BrakeCommand, "rail/brake/command", LOSSLESS_QOS)
+        self._pub_status = self.create_publisher(AbsStatus, "rail/abs/status", LOSSLESS_QOS)
+        for source, msg_type, topic in (
+            ("state", TruthState, "rail/truth/state"),
+            ("demand", BrakeDemand, "rail/brake/demand"),
+            ("status", BrakeStatus, "rail/brake/status"),
+            ("sensors", AxleSpeed, "rail/sensors/axle_speed"),
+        ):
+            self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
+        self.get_logger().info(f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}")
+
+    def _store(self, source: str, msg: Any) -> None:
+        stamp = msg.header.stamp
+        key = stamp.sec * 1_000_000_000 + stamp.nanosec
+        entry = self._pending.setdefault(key, {})
+        entry[source] = msg
+        if all(src in entry for src in _SOURCES):
+            del self._pending[key]
+            for old in [k for k in self._pending if k < key]:
+                del self._pending[old]  # a stamp that never completed is stale by now
+            self._answer(entry)
+
+    def _answer(self, entry: dict[str, Any]) -> None:
+        state: TruthState = entry["state"]
+        demand: BrakeDemand = entry["demand"]
+        status: BrakeStatus = entry["status"]
+        sensors: AxleSpeed = entry["sensors"]
+        inp = controller_input(state, demand, status, sensors, self._wheel_radius)
+        out = self._step(inp)
+        self._publish(state, inp, out)
+
+    def _step(self, inp: ControllerInput) -> ControllerOutput:
+        n_axles = len(inp.slip_resultant)
+        if self._controller is None or self._controller.n_axles != n_axles:
+            self._controller = self._plugin_cls(n_axles, self._plugin_params)
+        try:
+            return self._controller.step(inp)
+        except Exception as exc:
+            if not self._faulted:
+                self.get_logger().error(f"plugin step failed, passing the demand through: {exc!r}")
+            self._faulted = True
+            return ControllerOutput(
+                pressure=(inp.demand_pressure,) * n_axles,
+                mode=(MODE_APPLY,) * n_axles,
+                slip=inp.slip_resultant,
+                active=False,
+            )
+
+    def _publish(self, state: TruthState, inp: ControllerInput, out: ControllerOutput) -> None:
+        command = BrakeCommand()
+        command.header.stamp = state.header.stamp
+        command.header.frame_id = state.header.frame_id
+        command.answers_stamp = state.header.stamp
+        command.answers_step = state.step
+        command.pressure = [float(p) for p in out.pressure]
+        command.mode = [int(m) for m in out.mode]
+        self._pub_command.publish(command)
+        status = AbsStatus()
+        status.header.stamp = state.header.stamp
+        status.answers_stamp = state.header.stamp
+        status.controller = self._plugin_cls.NAME
+        status.slip = [float(s) for s in out.slip]
+        status.mode = [int(m) for m in out.mode]
+        assert self._controller is not None
+        status.threshold = self._controller.threshold()
+        status.hysteresis = self._controller.hysteresis()
+        status.active = bool(out.active)
+        self._pub_status.publish(status)
+
+
+def controller_input(
+    state: TruthState,
+    demand: BrakeDemand,
+    status: BrakeStatus,
+    sensors: AxleSpeed,
+    wheel_radius: float,
+) -> ControllerInput:
+    """Per-axle controller view of step k; the larger creepage of the two wheels counts."""
+    return ControllerInput(
+        t=state.header.stamp.sec + state.header.stamp.nanosec * 1e-9,
+        step=int(state.step),
+        v=float(state.v),
+        acceleration=float(state.acceleration),
+        demand_pressure=float(demand.pressure),
+        wheel_radius=wheel_radius,
+        omega=tuple(
+            0.5 * (wl + wr) for wl, wr in zip(state.omega_left, state.omega_right, strict=True)
+        ),
+        axle_speed_measured=tuple(float(w) for w in sensors.axle_speed),
+        creepage_x=_larger(state.creepage_x_left, state.creepage_x_right),
+        creepage_y=tuple(float(c) for c in state.creepage_y),
+        slip_resultant=_larger(state.creepage_resultant_left, state.creepage_resultant_right),
+        pressure=tuple(float(p) for p in status.pressure),
+    )
+
+
+def _larger(left: Sequence[float], right: Sequence[float]) -> tuple[float, ...]:
+    return tuple(max(float(a), float(b)) for a, b in zip(left, right, strict=True))
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """`ros2 run rail_abs_controller controller_host --ros-args -p plugin:=<name>`."""
+    return spin_node(lambda: ControllerHost("controller_host", "bang_bang"), args)
+
+
+def bang_bang_main(args: Sequence[str] | None = None) -> int:
+    """`ros2 run rail_abs_controller bang_bang`: the paper's controller."""
+    return spin_node(lambda: ControllerHost("bang_bang", "bang_bang"), args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,43 @@
+"""Find controller plugins: by entry-point name or by `module:Class` path."""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+
+from rail_abs_controller.api import Controller
+from rail_abs_controller.errors import PluginNotFoundError
+
+GROUP = "rail_abs_controller.plugins"
+
+
+def available() -> list[str]:
+    """Names registered in the entry-point group."""
+    return sorted(ep.name for ep in entry_points(group=GROUP))
+
+
+def load(name: str) -> type[Controller]:
+    """The controller class registered as `name`, or named by a `package.module:Class` path."""
+    if ":" in name:
+        return _check(name, _import_path(name))
+    for ep in entry_points(group=GROUP):
+        if ep.name == name:
+            return _check(name, ep.load())
+    msg = f"plugin = {name!r}: no such controller; registered: {available()}, or give module:Class"
+    raise PluginNotFoundError(msg)
+
+
+def _import_path(path: str) -> object:
+    module_name, _, attr = path.partition(":")
+    try:
+        return getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as exc:
+        msg = f"plugin = {path!r}: cannot import it ({exc})"
+        raise PluginNotFoundError(msg) from exc
+
+
+def _check(name: str, obj: object) -> type[Controller]:
+    if isinstance(obj, type) and issubclass(obj, Controller):
+        return obj
+    msg = f"plugin = {name!r}: {obj!r} is not a rail_abs_controller.api.Controller subclass"
+    raise PluginNotFoundError(msg)

@@ -1,0 +1,6 @@
+"""Repository-wide pytest configuration: tests import their helpers from tests/support."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
