@@ -289,8 +289,9 @@ def _collect(
             bucket.append(column.get(msg))
         if progress is not None and done % PROGRESS_EVERY == 0:
             progress(done, total)
-    if progress is not None:
-        progress(sum(len(s) for s in stamps.values()), total)
+    read = sum(len(s) for s in stamps.values())
+    if progress is not None and (read == 0 or read % PROGRESS_EVERY):
+        progress(read, total)
     return {
         topic: _series(topic, msgtypes[topic], stamps[topic], layouts[topic], values[topic])
         for topic in msgtypes
