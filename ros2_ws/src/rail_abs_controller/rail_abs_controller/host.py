@@ -13,6 +13,11 @@ from collections.abc import Sequence
 from functools import partial
 from typing import Any
 
+from rclpy.node import Node
+
+from rail_abs_controller import plugin_loader
+from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
+from rail_abs_controller.ros import LOSSLESS_QOS, declare_float, declare_str, spin_node
 from rail_abs_msgs.msg import (
     AbsStatus,
     AxleSpeed,
@@ -21,11 +26,6 @@ from rail_abs_msgs.msg import (
     BrakeStatus,
     TruthState,
 )
-from rclpy.node import Node
-
-from rail_abs_controller import plugin_loader
-from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
-from rail_abs_controller.ros import LOSSLESS_QOS, declare_float, declare_str, spin_node
 
 _SOURCES = ("state", "demand", "status", "sensors")
 

@@ -1,0 +1,147 @@
+"""The recorder node: every topic of the run into a rosbag2/MCAP bag, losslessly, checked.
+
+Messages arrive as raw CDR (`raw=True`) and go to the bag untouched; the bag time of each is the
+stamp in its header (or the Clock message's time), read straight from the CDR, so bags of two
+lock-step runs are identical. The recorder closes the bag on the plant's end-of-run status, on
+SIGINT and on SIGTERM. At the end of a run it checks that every plant topic holds as many messages
+as the plant published, and, in lock-step, one command per state; a mismatch exits non-zero.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+
+from rail_abs_controller.ros import (
+    LOSSLESS_QOS,
+    declare_bool,
+    declare_float,
+    declare_str,
+    ros_session,
+)
+from rail_abs_msgs.msg import SimStatus
+from rail_abs_sim import topics
+from rail_abs_sim.bag import BagWriter, qos_profile
+from rail_abs_sim.bag.errors import BagError
+from rail_abs_sim.nodes.msgtypes import message_class
+
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time after the 4-byte CDR encapsulation
+
+
+def stamp_ns(cdr: bytes) -> int:
+    """The first Time in a little-endian CDR message (the header stamp), in ns."""
+    sec, nanosec = _STAMP.unpack_from(cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class Recorder(Node):
+    """Raw subscriptions to the whole topic contract, written as they come."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        bag_path = declare_str(self, "bag", "", "bag folder to create; must not exist")
+        compression = declare_bool(self, "compression", True, "zstd-compress MCAP chunks")
+        self.lockstep = declare_bool(self, "lockstep", True, "expect one command per state")
+        self.grace = declare_float(
+            self, "grace", 5.0, "wall time to wait for in-flight messages at the end (s)", 0.0, 60.0
+        )
+        if not bag_path:
+            msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
+            raise ValueError(msg)
+        self.bag = BagWriter(Path(bag_path), compression=compression)
+        self.done = False
+        self.exit_code = 0
+        self.final: SimStatus | None = None
+        self._final_wall = 0.0
+        namespace = self.get_namespace()
+        self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
+        for topic, msgtype in topics.TYPES.items():
+            name = self._names[topic]
+            self.bag.add_topic(
+                name, msgtype, qos_profile(history="keep_last", depth=LOSSLESS_QOS.depth)
+            )
+            self.create_subscription(
+                message_class(msgtype), topic, self._writer_for(name, topic), LOSSLESS_QOS, raw=True
+            )
+        self.get_logger().info(f"recording {len(topics.TYPES)} topics into {bag_path}")
+
+    def _writer_for(self, name: str, topic: str) -> Any:
+        def write(data: bytes) -> None:
+            self.bag.write_raw(name, stamp_ns(data), data)
+            if topic == topics.SIM_STATUS:
+                self._on_status(data)
+
+        return write
+
+    def _on_status(self, data: bytes) -> None:
+        status = deserialize_message(data, SimStatus)
+        if status.phase == SimStatus.PHASE_FINISHED and self.final is None:
+            self.final = status
+            self._final_wall = time.monotonic()
+
+    def poll_end(self) -> None:
+        """After the plant's final status: wait for in-flight messages, then close and verify."""
+        if self.final is None:
+            return
+        missing = self.missing()
+        if missing and time.monotonic() - self._final_wall < self.grace:
+            return
+        self.bag.close()
+        if missing:
+            self.get_logger().error(f"bag {self.bag.path} lost messages: {'; '.join(missing)}")
+            self.exit_code = 1
+        else:
+            self.get_logger().info(f"bag {self.bag.path} complete: {self.bag.counts}")
+        self.done = True
+
+    def missing(self) -> list[str]:
+        """Differences between the bag's counts and what the graph says it sent."""
+        assert self.final is not None
+        counts = self.bag.counts
+        problems = []
+        for name, sent in zip(self.final.topics, self.final.published, strict=True):
+            if counts.get(name, 0) != sent:
+                problems.append(f"{name}: {counts.get(name, 0)} in bag, plant published {sent}")
+        if self.lockstep:
+            states = counts[self._names[topics.TRUTH]]
+            commands = counts[self._names[topics.COMMAND]]
+            if commands < states:
+                problems.append(f"{commands} commands in bag for {states} states")
+        return problems
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """`ros2 run rail_abs_sim recorder --ros-args -p bag:=<folder>`."""
+    with ros_session(sys.argv if args is None else args):
+        try:
+            node = Recorder()
+        except (ValueError, BagError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            while not node.done:
+                executor.spin_once(timeout_sec=0.05)
+                node.poll_end()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            node.get_logger().info(
+                f"interrupted: closing bag {node.bag.path} with {node.bag.counts}"
+            )
+        finally:
+            node.bag.close()
+            executor.remove_node(node)
+            node.destroy_node()
+        return node.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,169 @@
+"""The brake unit's safety supervision, as the plant emulates it. Plain Python, no rclpy.
+
+Between the controller and the valves sit three rules (model.md §7, graph.md):
+
+- **Bad commands.** A command with NaN or inf, or the wrong number of axles, is *refused*: the
+  previous command stays in force. A finite command outside [0, demand] is *clamped* into it.
+  Both are counted, and raise one event per burst (the first of a run of bad commands).
+- **Stale command.** When the newest accepted command answers a state older than
+  `command_timeout`, every valve returns to the driver's demand until a fresh command arrives.
+- **Vent timer.** An axle whose command stays below `vent_fraction` x demand for longer than
+  `max_vent_time` returns to the driver's demand until its command rises again.
+
+Each transition raises an `Event`, which the plant publishes in BrakeStatus and the bag keeps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+STALE_COMMAND = 1
+VENT_TIMEOUT = 2
+COMMAND_REJECTED = 3
+COMMAND_CLAMPED = 4
+RELEASED = 5
+
+SUPERVISION_NONE = 0
+SUPERVISION_STALE = 1
+SUPERVISION_VENT_TIMEOUT = 2
+
+
+class SupervisionParameterError(ValueError):
+    """A supervision parameter is outside its allowed range."""
+
+
+@dataclass(frozen=True)
+class SupervisionParams:
+    """Limits of the emulated safety monitor."""
+
+    command_timeout: float = 0.1  # age beyond which a command is stale (s); Open Rails-like units
+    max_vent_time: float = 7.0  # longest continuous venting before hand-back (s); Open Rails: 7 s
+    vent_fraction: float = 0.5  # an axle vents while its command < this x demand (-)
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (
+            ("command_timeout", 1e-6, 60.0),
+            ("max_vent_time", 1e-3, 600.0),
+            ("vent_fraction", 0.0, 1.0),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+                msg = f"supervision.{name} = {value!r} is outside [{lo}, {hi}]"
+                raise SupervisionParameterError(msg)
+
+
+@dataclass(frozen=True)
+class Event:
+    """One supervision event (mirrors rail_abs_msgs/SupervisionEvent)."""
+
+    kind: int  # one of the module constants STALE_COMMAND .. RELEASED
+    axle: int  # axle index (-)
+    value: float  # command age (s), vent time (s) or offending pressure (Pa)
+    detail: str  # human-readable explanation
+
+
+@dataclass(frozen=True)
+class ValveState:
+    """What the valves do for the coming period, and why."""
+
+    pressure: tuple[float, ...]  # pressure command at each valve (Pa)
+    supervision: tuple[int, ...]  # SUPERVISION_* per axle
+    vent_time: tuple[float, ...]  # time each axle has vented continuously, up to t (s)
+    events: tuple[Event, ...]  # events raised at this step
+
+
+@dataclass
+class _Counters:
+    rejected: int = 0  # commands refused (-)
+    clamped: int = 0  # commands clamped (-)
+    stale_steps: int = 0  # steps run on a stale command (-)
+    in_bad_burst: set[int] = field(default_factory=set)  # event kinds currently bursting
+
+
+class Supervisor:
+    """Turns the controller's latest command into valve commands, applying the three rules."""
+
+    def __init__(self, n_axles: int, params: SupervisionParams | None = None) -> None:
+        self.n_axles = n_axles
+        self.params = params or SupervisionParams()
+        self.counters = _Counters()
+        self._command: tuple[float, ...] | None = None
+        self._command_t = -math.inf
+        self._stale = False
+        self._vent_time = [0.0] * n_axles
+        self._vent_start: list[float | None] = [None] * n_axles
+        self._vent_locked = [False] * n_axles
+        self._pending: list[Event] = []
+
+    def accept(self, pressure: Sequence[float], answers_t: float, demand: float) -> bool:
+        """Take a command answering the state at answers_t; False when it was refused."""
+        values = [float(p) for p in pressure]
+        if len(values) != self.n_axles or not all(math.isfinite(p) for p in values):
+            self.counters.rejected += 1
+            self._burst(COMMAND_REJECTED, True, f"refused command {values!r}", math.nan)
+            return False
+        self._burst(COMMAND_REJECTED, False, "", 0.0)
+        clamped = tuple(min(max(p, 0.0), max(demand, 0.0)) for p in values)
+        was_clamped = clamped != tuple(values)
+        if was_clamped:
+            self.counters.clamped += 1
+        offending = next((p for p, c in zip(values, clamped, strict=True) if p != c), 0.0)
+        self._burst(COMMAND_CLAMPED, was_clamped, f"clamped into [0, {demand:.0f}] Pa", offending)
+        self._command = clamped
+        self._command_t = answers_t
+        return True
+
+    def valve(self, t: float, demand: float) -> ValveState:
+        """Valve commands for the period starting at t, under the driver's demand (Pa)."""
+        events, self._pending = self._pending, []
+        stale = t - self._command_t > self.params.command_timeout + 1e-12
+        if stale != self._stale:
+            kind = STALE_COMMAND if stale else RELEASED
+            age = t - self._command_t
+            events.append(Event(kind, 0, age, f"command age {age:.3f} s, all axles"))
+            self._stale = stale
+        if stale or self._command is None:
+            self.counters.stale_steps += 1
+            return ValveState(
+                (demand,) * self.n_axles,
+                (SUPERVISION_STALE,) * self.n_axles,
+                tuple(self._vent_time),
+                tuple(events),
+            )
+        pressure, supervision = [], []
+        for axle, accepted in enumerate(self._command):
+            command = min(accepted, demand)  # the demand may have fallen since
+            events += self._vent_rule(axle, t, command, demand)
+            locked = self._vent_locked[axle]
+            pressure.append(demand if locked else command)
+            supervision.append(SUPERVISION_VENT_TIMEOUT if locked else SUPERVISION_NONE)
+        return ValveState(
+            tuple(pressure), tuple(supervision), tuple(self._vent_time), tuple(events)
+        )
+
+    def _vent_rule(self, axle: int, t: float, command: float, demand: float) -> list[Event]:
+        venting = demand > 0.0 and command < self.params.vent_fraction * demand
+        if not venting:
+            self._vent_start[axle] = None
+            self._vent_time[axle] = 0.0
+            if self._vent_locked[axle]:
+                self._vent_locked[axle] = False
+                return [Event(RELEASED, axle, 0.0, f"axle {axle} command re-applied")]
+            return []
+        start = self._vent_start[axle]
+        self._vent_start[axle] = start = t if start is None else start
+        vent = self._vent_time[axle] = t - start
+        if not self._vent_locked[axle] and vent > self.params.max_vent_time + 1e-9:
+            self._vent_locked[axle] = True
+            return [Event(VENT_TIMEOUT, axle, vent, f"axle {axle} vented {vent:.2f} s")]
+        return []
+
+    def _burst(self, kind: int, bad: bool, detail: str, value: float) -> None:
+        if bad and kind not in self.counters.in_bad_burst:
+            self._pending.append(Event(kind, 0, value, detail))
+        if bad:
+            self.counters.in_bad_burst.add(kind)
+        else:
+            self.counters.in_bad_burst.discard(kind)

@@ -1,0 +1,112 @@
+"""The emulated safety monitor: bad commands, stale commands and the vent timer."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from rail_abs_sim.supervision import (
+    COMMAND_CLAMPED,
+    COMMAND_REJECTED,
+    RELEASED,
+    STALE_COMMAND,
+    SUPERVISION_NONE,
+    SUPERVISION_STALE,
+    SUPERVISION_VENT_TIMEOUT,
+    VENT_TIMEOUT,
+    SupervisionParameterError,
+    SupervisionParams,
+    Supervisor,
+)
+
+DEMAND = 3.0e5  # Pa
+DT = 0.01  # s
+
+
+def kinds(state):
+    return [event.kind for event in state.events]
+
+
+def test_fresh_command_reaches_the_valve():
+    sup = Supervisor(2)
+    assert sup.accept([DEMAND, 0.0], 0.0, DEMAND)
+    state = sup.valve(0.0, DEMAND)
+    assert state.pressure == (DEMAND, 0.0)
+    assert state.supervision == (SUPERVISION_NONE, SUPERVISION_NONE)
+    assert state.events == ()
+
+
+def test_stale_command_hands_back_to_demand_and_releases_on_a_fresh_one():
+    sup = Supervisor(1, SupervisionParams(command_timeout=0.05))
+    sup.accept([0.0], 0.0, DEMAND)
+    states = [sup.valve(k * DT, DEMAND) for k in range(10)]
+    stale_at = next(k for k, s in enumerate(states) if s.supervision == (SUPERVISION_STALE,))
+    assert stale_at == 6  # age 0.06 s > 0.05 s
+    assert kinds(states[stale_at]) == [STALE_COMMAND]
+    assert states[stale_at].pressure == (DEMAND,)
+    assert all(kinds(s) == [] for s in states[stale_at + 1 :])
+    sup.accept([0.0], 10 * DT, DEMAND)
+    fresh = sup.valve(10 * DT, DEMAND)
+    assert kinds(fresh) == [RELEASED]
+    assert fresh.pressure == (0.0,)
+
+
+def test_no_command_at_all_is_stale():
+    state = Supervisor(1).valve(0.0, DEMAND)
+    assert state.pressure == (DEMAND,)
+    assert state.supervision == (SUPERVISION_STALE,)
+
+
+def test_vent_timer_hands_back_after_max_vent_time():
+    sup = Supervisor(1, SupervisionParams(max_vent_time=0.5))
+    events_at = {}
+    for k in range(80):
+        sup.accept([0.0], k * DT, DEMAND)
+        state = sup.valve(k * DT, DEMAND)
+        if state.events:
+            events_at[k] = (kinds(state), state.pressure, state.supervision)
+    assert list(events_at) == [51]  # vented since t = 0: 0.51 s > 0.5 s
+    assert events_at[51] == ([VENT_TIMEOUT], (DEMAND,), (SUPERVISION_VENT_TIMEOUT,))
+    sup.accept([DEMAND], 80 * DT, DEMAND)
+    released = sup.valve(80 * DT, DEMAND)
+    assert kinds(released) == [RELEASED]
+    assert released.vent_time == (0.0,)
+
+
+@pytest.mark.parametrize("bad", [[math.nan], [math.inf], [-math.inf], [1.0, 2.0], []])
+def test_bad_command_is_refused_and_the_previous_one_kept(bad):
+    sup = Supervisor(1)
+    sup.accept([1.0e5], 0.0, DEMAND)
+    assert not sup.accept(bad, 0.01, DEMAND)
+    assert not sup.accept(bad, 0.02, DEMAND)
+    state = sup.valve(0.02, DEMAND)
+    assert state.pressure == (1.0e5,)
+    assert kinds(state) == [COMMAND_REJECTED]  # once per burst
+    assert sup.counters.rejected == 2
+
+
+@pytest.mark.parametrize(("command", "expected"), [(-5.0, 0.0), (2 * DEMAND, DEMAND)])
+def test_out_of_range_command_is_clamped(command, expected):
+    sup = Supervisor(1)
+    assert sup.accept([command], 0.0, DEMAND)
+    state = sup.valve(0.0, DEMAND)
+    assert state.pressure == (expected,)
+    assert kinds(state) == [COMMAND_CLAMPED]
+    assert state.events[0].value == command
+    assert sup.counters.clamped == 1
+
+
+def test_command_never_exceeds_a_falling_demand():
+    sup = Supervisor(1)
+    sup.accept([DEMAND], 0.0, DEMAND)
+    assert sup.valve(0.0, DEMAND / 2).pressure == (DEMAND / 2,)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("command_timeout", 0.0), ("max_vent_time", math.nan), ("vent_fraction", 2.0)],
+)
+def test_bad_parameters_are_named(field, value):
+    with pytest.raises(SupervisionParameterError, match=f"supervision.{field} = "):
+        SupervisionParams(**{field: value})
