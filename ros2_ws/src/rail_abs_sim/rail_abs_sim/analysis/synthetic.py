@@ -29,6 +29,7 @@ TOPICS: dict[str, str] = {
     "/rail/abs/status": "rail_abs_msgs/msg/AbsStatus",
     "/rail/sim/status": "rail_abs_msgs/msg/SimStatus",
 }
+TRUTH = "/rail/truth/state"
 FULL_PRESSURE = 380_000.0  # Pa
 
 
@@ -54,6 +55,7 @@ class SyntheticRun:
     latency_ns: int = 0  # command stamp - answered stamp
     events: tuple[tuple[float, int, int, float], ...] = ()  # (time, kind, axle, value)
     topics: tuple[str, ...] = tuple(TOPICS)
+    dropped_truth_steps: tuple[int, ...] = ()  # published (counted in SimStatus) but not written
 
     @property
     def steps(self) -> int:
@@ -95,6 +97,8 @@ def write_synthetic_bag(path: Path | str, run: SyntheticRun | None = None) -> di
             t_ns = round(k * 1e9 / run.rate)
             for topic, build in builders.items():
                 published[topic] += 1
+                if topic == TRUTH and k in run.dropped_truth_steps:
+                    continue
                 bag.write(topic, t_ns, build(_Step(run, k, t_ns, published)))
         return bag.counts
 

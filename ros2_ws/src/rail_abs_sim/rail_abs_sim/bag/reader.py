@@ -129,6 +129,8 @@ def read_bag(
         mcap = _mcap_file(path)
         if not partial or mcap is None:
             raise
+        if not _starts_as_mcap(mcap):
+            raise BagReadError(path, f"{mcap.name} is not an MCAP file (bad magic)") from None
         if not _has_footer(mcap):
             return _read_partial(path, mcap, wanted, progress, err.problem)
         if mcap == path:  # a complete .mcap that is corrupt inside: nothing to recover
@@ -184,6 +186,11 @@ def _mcap_file(path: Path) -> Path | None:
         return path if path.suffix == ".mcap" else None
     found = sorted(path.glob("*.mcap"))
     return found[0] if found else None
+
+
+def _starts_as_mcap(mcap: Path) -> bool:
+    with mcap.open("rb") as stream:
+        return stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
 
 
 def _has_footer(mcap: Path) -> bool:

@@ -21,6 +21,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
+from rosbags.typesys import TypesysError
 
 from .errors import BagExistsError, BagWriteError
 from .types import message_definition, typestore
@@ -119,7 +120,7 @@ class BagWriter:
         try:
             msgdef = message_definition(msgtype)
             rihs01 = typestore().hash_rihs01(msgtype)
-        except KeyError:
+        except (KeyError, TypesysError):
             raise BagWriteError(f"unknown message type {msgtype} for topic {topic}") from None
         self._connections[topic] = self._writer.add_connection(
             topic, msgtype, msgdef=msgdef, rihs01=rihs01, offered_qos_profiles=[profile]
