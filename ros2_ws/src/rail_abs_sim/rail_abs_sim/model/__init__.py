@@ -1,0 +1,7 @@
+"""Plant model of a braked railway wheelset in a curve (Turabimana et al. 2020, rederived).
+
+Plain Python (numpy/scipy/pyyaml); never imports rclpy or matplotlib. See docs/model.md.
+Modules: params, creepage (eqs 1-6), contact (eqs 9-12, 15-19), normal (eqs 13-14),
+lateral (eqs 7-8), brake (eq 24), track, adhesion, sensors, plant (eqs 20-23 and the stepper),
+scenario, simulate.
+"""

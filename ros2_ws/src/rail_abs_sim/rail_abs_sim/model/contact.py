@@ -1,0 +1,102 @@
+"""Creep forces at one contact (eqs 9-12 and 15-19, model.md section 4).
+
+Kalker's linear theory in Garg & Dukkipati notation gives the force on the wheel, opposing the
+creepage:  Fx = -f11 gx,  Fy = -f22 gy - f23 gsp,  Mz = f23 gy - f33 gsp.
+The resultant tangential force never exceeds mu N. Two saturation laws scale the linear vector
+(Fx, Fy) by a factor q = F_sat / F_lin in (0, 1]:
+- Shen-Hedrick-Elkins (1983): u = F_lin/(mu N); F_sat = mu N (u - u^2/3 + u^3/27) for u <= 3,
+  else mu N.
+- Polach (2005), applied to the Kalker vector: eps = pi F_lin / (4 mu N) is Polach's gradient of
+  tangential stress expressed through the Kalker force, so that with kA = kS = 1 the small-creep
+  slope is Kalker's;
+  F = (2 mu N / pi) (kA eps / (1 + (kA eps)^2) + atan(kS eps)), and the slope at zero creep is
+  (kA + kS)/2 times Kalker's (Polach's reduction of the adhesion area).
+The friction coefficient falls with slip speed (adhesion.AdhesionCondition.mu). The spin moment Mz
+is scaled with the same q (an assumption: Polach's spin extension is not modelled). The forces are
+then projected from the wheelset frame onto the track frame through yaw psi and the contact angle
+(eqs 9-12, small angles): FX = Fx - psi Fy cos(delta), FY = psi Fx + Fy cos(delta).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+_HALF_PI = 0.5 * math.pi
+
+
+class CreepForce(NamedTuple):
+    """Saturated creep forces on one wheel, wheelset frame, and the saturation factor."""
+
+    x: float  # longitudinal (N)
+    y: float  # lateral, in the contact plane (N)
+    mz: float  # spin moment (N m)
+    factor: float  # q = F_sat / F_lin (-)
+
+
+def kalker_linear(
+    gx: float, gy: float, gsp: float, f11: float, f22: float, f23: float, f33: float
+) -> tuple[float, float, float]:
+    """Kalker linear forces on the wheel (Fx, Fy, Mz), Garg & Dukkipati."""
+    return -f11 * gx, -f22 * gy - f23 * gsp, f23 * gy - f33 * gsp
+
+
+def she_factor(f_lin: float, mu_n: float) -> float:
+    """Shen-Hedrick-Elkins saturation factor F_sat/F_lin for the linear resultant f_lin."""
+    if mu_n <= 0.0:
+        return 0.0
+    u = f_lin / mu_n
+    if u <= 3.0:
+        return 1.0 - u / 3.0 + u * u / 27.0
+    return 1.0 / u
+
+
+def polach_factor(f_lin: float, mu_n: float, kA: float, kS: float) -> float:
+    """Polach (2005) saturation factor F/F_lin, with eps = pi F_lin / (4 mu N)."""
+    if mu_n <= 0.0:
+        return 0.0
+    eps = _HALF_PI * 0.5 * f_lin / mu_n
+    if eps < 1e-9:
+        return 0.5 * (kA + kS)
+    ka_eps = kA * eps
+    return (ka_eps / (1.0 + ka_eps * ka_eps) + math.atan(kS * eps)) / (2.0 * eps)
+
+
+def polach_force(f_lin: float, mu_n: float, kA: float, kS: float) -> float:
+    """Polach's resultant tangential force (N) for the Kalker resultant f_lin."""
+    return polach_factor(f_lin, mu_n, kA, kS) * f_lin
+
+
+def saturation_factor(law: str, f_lin: float, mu_n: float, kA: float, kS: float) -> float:
+    """q for the named law (polach | she | linear)."""
+    if law == "polach":
+        return polach_factor(f_lin, mu_n, kA, kS)
+    if law == "she":
+        return she_factor(f_lin, mu_n)
+    return 1.0
+
+
+def creep_force(
+    law: str,
+    gx: float,
+    gy: float,
+    gsp: float,
+    normal: float,
+    mu: float,
+    f11: float,
+    f22: float,
+    f23: float,
+    f33: float,
+    kA: float = 1.0,
+    kS: float = 1.0,
+) -> CreepForce:
+    """Saturated creep forces on one wheel for creepages (gx, gy, gsp) and normal force N."""
+    fx, fy, mz = kalker_linear(gx, gy, gsp, f11, f22, f23, f33)  # eqs (9)-(12) before projection
+    q = saturation_factor(law, math.hypot(fx, fy), mu * normal, kA, kS)  # eqs (15)-(19)
+    return CreepForce(q * fx, q * fy, q * mz, q)
+
+
+def project_to_track(fx: float, fy: float, psi: float, delta: float) -> tuple[float, float]:
+    """Wheelset-frame force to track frame (eqs 9-12, small yaw): (FX, FY)."""
+    fy_h = fy * math.cos(delta)  # horizontal part of the contact-plane lateral force
+    return fx - psi * fy_h, psi * fx + fy_h

@@ -1,0 +1,35 @@
+"""Error types of the plant model library; each subclasses a built-in, so either catches it."""
+
+from __future__ import annotations
+
+
+class ModelError(Exception):
+    """Base class of every error the model library raises."""
+
+
+class ParameterError(ModelError, ValueError):
+    """A model parameter is missing, unknown, not finite or outside its allowed range."""
+
+    def __init__(self, name: str, value: object, allowed: str) -> None:
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"parameter {name} = {value!r} is invalid: allowed {allowed}")
+
+
+class InputError(ModelError, ValueError):
+    """A step input (valve command, demand) is NaN, infinite or has the wrong shape."""
+
+
+class ScenarioError(ModelError, ValueError):
+    """A scenario file is malformed; the message names the field, the value and what is allowed."""
+
+    def __init__(self, field: str, value: object, allowed: str) -> None:
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"scenario field {field} = {value!r} is invalid: allowed {allowed}")
+
+
+class IntegrationError(ModelError, RuntimeError):
+    """The integrator produced a non-finite state or an external solver failed (message kept)."""

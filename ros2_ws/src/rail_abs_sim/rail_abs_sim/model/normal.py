@@ -1,0 +1,47 @@
+"""Quasi-static wheel normal forces (eqs 13-14 reduced, model.md section 5).
+
+The paper's expressions include the roll and vertical inertia of the wheelset; here they are
+reduced to a quasi-static vertical and roll balance about the rail-level centre point:
+  N_l + N_r = W_axle,
+  a (N_l - N_r) = h F_u - I_y Omega (psi_dot + V kappa),
+with F_u = m_axle (g phi0 sgn(kappa) - V^2 kappa) the unbalanced lateral force of the mass the axle
+carries (acting at the centre-of-gravity height h) and the second term the gyroscopic roll moment
+of the spinning wheelset (the paper's I_wy (Omega + theta_dot)(psi_dot - V/R) in M*_beta). The
+lateral creep forces act in the rail plane and have no arm about this point; the paper's r F_y
+terms in M*_beta are moments about the axle centre and are represented here by h F_u. Longitudinal
+load transfer between axles is added by the caller (plant).
+"""
+
+from __future__ import annotations
+
+
+def sign(x: float) -> float:
+    """-1, 0 or +1."""
+    return (x > 0.0) - (x < 0.0)
+
+
+def unbalanced_lateral_accel(V: float, kappa: float, cant: float, g: float) -> float:
+    """Lateral acceleration in the track frame, positive left: g phi0 sgn(kappa) - V^2 kappa."""
+    return g * cant * sign(kappa) - V * V * kappa
+
+
+def normal_forces(
+    axle_load: float,
+    axle_mass: float,
+    cg_height: float,
+    a: float,
+    V: float,
+    kappa: float,
+    cant: float,
+    g: float,
+    spin_inertia: float,
+    omega: float,
+    psi_dot: float,
+) -> tuple[float, float]:
+    """(N_l, N_r) for one wheelset, eqs (13)-(14) quasi-static; never negative."""
+    lateral_force = axle_mass * unbalanced_lateral_accel(V, kappa, cant, g)
+    gyro_roll = spin_inertia * omega * (psi_dot + V * kappa)
+    half_diff = 0.5 * (cg_height * lateral_force - gyro_roll) / a  # (N_l - N_r) / 2
+    half = 0.5 * axle_load
+    half_diff = max(-half, min(half, half_diff))  # wheel unloading bound: 0 <= N <= W
+    return half + half_diff, half - half_diff

@@ -1,0 +1,694 @@
+"""The plant: the readable model function rhs(t, x, u, ctx) and the stepping class Plant.
+
+State vector x (model.md section 2): [s, V, then per wheelset: y, y_dot, psi, psi_dot,
+omega_left, omega_right, p]. A solid axle keeps omega_left == omega_right.
+
+Longitudinal and spin dynamics (eqs 20-23 restated, model.md section 6):
+  M_v V_dot = sum FX - M_v g sin(theta) - F_res(V)
+  I_y omega_dot = -T_b - r_l Fx_l - r_r Fx_r              (solid axle)
+  I_w omega_w_dot = -T_b/2 - r_w Fx_w                      (independently rotating wheel)
+Brake torque acts only while omega > 0 and never turns a wheel backwards; a locked wheel stays at
+omega = 0 while its creep torque does not exceed T_b (stick).
+
+Numerics (model.md section 9, docs/model.md section 9): Plant advances with a semi-implicit
+(linearised implicit Euler) scheme per sub-step h <= max_substep. The spin and speed equations are
+solved together, implicitly in the creep forces through the secant creep stiffness q f11 / V (an
+arrow-shaped linear system, solved by elimination); the lateral and yaw velocities are implicit in
+their creep damping; positions follow with the new velocities; the pressure lag is integrated
+exactly. This stays stable as V -> 0 (the stiffness grows like 1/V). Speeds in denominators use
+max(V, V_MIN). When V would cross zero inside a sub-step the vehicle stops there (linear
+interpolation of the crossing) and all wheels stop with it: the stop is clean and final.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap
+from rail_abs_sim.model.brake import DeadTime, actuator_step, pressure_rate
+from rail_abs_sim.model.contact import polach_factor, she_factor
+from rail_abs_sim.model.errors import InputError, IntegrationError
+from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
+from rail_abs_sim.model.normal import normal_forces
+from rail_abs_sim.model.params import VehicleParams
+from rail_abs_sim.model.scenario import Scenario
+from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
+from rail_abs_sim.model.track import Track
+
+V_MIN = 0.01  # speed floor in creepage denominators (m/s)
+N_STATE = 7  # states per wheelset
+I_Y, I_YD, I_PSI, I_PSID, I_WL, I_WR, I_P = range(N_STATE)
+
+
+class WheelsetForces(NamedTuple):
+    """Everything the contact model gives for one wheelset at one state."""
+
+    gx_l: float  # longitudinal creepage, left (-)
+    gx_r: float  # longitudinal creepage, right (-)
+    gy: float  # lateral creepage (-)
+    gsp_l: float  # spin creepage, left (1/m)
+    gsp_r: float  # spin creepage, right (1/m)
+    fx_l: float  # longitudinal creep force, wheelset frame, left (N)
+    fx_r: float  # right (N)
+    fy_l: float  # lateral creep force in the contact plane, left (N)
+    fy_r: float  # right (N)
+    mz_l: float  # spin moment, left (N m)
+    mz_r: float  # right (N m)
+    FX_l: float  # longitudinal force, track frame, left (N)
+    FX_r: float  # right (N)
+    FY_l: float  # lateral force, track frame, left (N)
+    FY_r: float  # right (N)
+    n_l: float  # normal force, left (N)
+    n_r: float  # right (N)
+    mu_l: float  # available adhesion at the slip speed, left (-)
+    mu_r: float  # right (-)
+    w_l: float  # slip speed, left (m/s)
+    w_r: float  # right (m/s)
+    q_l: float  # saturation factor F_sat/F_lin, left (-)
+    q_r: float  # right (-)
+    r_l: float  # rolling radius, left (m)
+    r_r: float  # right (m)
+
+
+def _saturate(
+    law: str, cond: AdhesionCondition, fx: float, fy: float, normal: float, slip_speed: float
+) -> tuple[float, float]:
+    """(q, mu): saturation factor and falling friction, eqs (15)-(19) with Polach 2005."""
+    mu = cond.mu0 * ((1.0 - cond.A) * math.exp(-cond.B * slip_speed) + cond.A)
+    if law == "polach":
+        return polach_factor(math.hypot(fx, fy), mu * normal, cond.kA, cond.kS), mu
+    if law == "she":
+        return she_factor(math.hypot(fx, fy), mu * normal), mu
+    return 1.0, mu
+
+
+def wheelset_forces(
+    p: VehicleParams,
+    cond: AdhesionCondition,
+    V: float,
+    kappa: float,
+    cant: float,
+    y: float,
+    y_dot: float,
+    psi: float,
+    psi_dot: float,
+    omega_l: float,
+    omega_r: float,
+    load_transfer: float = 0.0,
+) -> WheelsetForces:
+    """Creepages, normal forces and saturated creep forces of one wheelset (eqs 1-6, 9-19)."""
+    v_ref = V if V > V_MIN else V_MIN
+    inv_v = 1.0 / v_ref
+    r_l = p.r0 + p.conicity * y  # section 3: rolling radii
+    r_r = p.r0 - p.conicity * y
+    cos_d = math.cos(p.delta0)
+    sin_d = math.sin(p.delta0)
+    # slip velocities, numerators of eqs (1)-(6)
+    vx_l = V * (1.0 - p.a * kappa) - p.a * psi_dot - r_l * omega_l  # eq (4)
+    vx_r = V * (1.0 + p.a * kappa) + p.a * psi_dot - r_r * omega_r  # eq (1)
+    vy = y_dot - V * psi  # eqs (2), (5)
+    yaw_abs = (psi_dot + V * kappa) * cos_d
+    gx_l, gx_r, gy = vx_l * inv_v, vx_r * inv_v, vy * inv_v
+    gsp_l = (-omega_l * sin_d + yaw_abs) * inv_v  # eq (6)
+    gsp_r = (omega_r * sin_d + yaw_abs) * inv_v  # eq (3)
+    # eqs (13)-(14), quasi-static
+    n_l, n_r = normal_forces(
+        p.axle_load + load_transfer,
+        p.axle_mass,
+        p.cg_height,
+        p.a,
+        V,
+        kappa,
+        cant,
+        p.g,
+        p.I_y,
+        0.5 * (omega_l + omega_r),
+        psi_dot,
+    )
+    # Kalker linear, Garg & Dukkipati: force on the wheel
+    lin_fx_l, lin_fx_r = -p.f11 * gx_l, -p.f11 * gx_r
+    lin_fy_l = -p.f22 * gy - p.f23 * gsp_l
+    lin_fy_r = -p.f22 * gy - p.f23 * gsp_r
+    w_l, w_r = math.hypot(vx_l, vy), math.hypot(vx_r, vy)
+    q_l, mu_l = _saturate(p.saturation, cond, lin_fx_l, lin_fy_l, n_l, w_l)
+    q_r, mu_r = _saturate(p.saturation, cond, lin_fx_r, lin_fy_r, n_r, w_r)
+    fx_l, fy_l = q_l * lin_fx_l, q_l * lin_fy_l
+    fx_r, fy_r = q_r * lin_fx_r, q_r * lin_fy_r
+    mz_l = q_l * (p.f23 * gy - p.f33 * gsp_l)
+    mz_r = q_r * (p.f23 * gy - p.f33 * gsp_r)
+    # eqs (9)-(12): projection onto the track frame (small yaw)
+    fyh_l, fyh_r = fy_l * cos_d, fy_r * cos_d
+    return WheelsetForces(
+        gx_l,
+        gx_r,
+        gy,
+        gsp_l,
+        gsp_r,
+        fx_l,
+        fx_r,
+        fy_l,
+        fy_r,
+        mz_l,
+        mz_r,
+        fx_l - psi * fyh_l,
+        fx_r - psi * fyh_r,
+        psi * fx_l + fyh_l,
+        psi * fx_r + fyh_r,
+        n_l,
+        n_r,
+        mu_l,
+        mu_r,
+        w_l,
+        w_r,
+        q_l,
+        q_r,
+        r_l,
+        r_r,
+    )
+
+
+@dataclass(frozen=True)
+class ModelContext:
+    """What rhs needs besides state and input: parameters, track and adhesion."""
+
+    params: VehicleParams
+    track: Track
+    adhesion: AdhesionMap
+
+
+def resistance(p: VehicleParams, V: float) -> float:
+    """Davis running resistance A + B V + C V^2, zero at rest (N)."""
+    return p.davis_a + p.davis_b * V + p.davis_c * V * V if V > 0.0 else 0.0
+
+
+def axle_positions(p: VehicleParams) -> list[float]:
+    """Axle positions from the vehicle centre, leading axle first (m)."""
+    n = p.n_axles
+    return [(0.5 * (n - 1) - i) * p.axle_spacing for i in range(n)]
+
+
+def load_transfers(p: VehicleParams, V_dot: float) -> list[float]:
+    """Longitudinal load transfer per axle from deceleration, -M_v V_dot h x_i / sum x^2 (N)."""
+    xs = axle_positions(p)
+    denom = sum(x * x for x in xs)
+    if denom == 0.0:
+        return [0.0] * p.n_axles
+    return [-p.vehicle_mass * V_dot * p.cg_height * x / denom for x in xs]
+
+
+def spin_torque(f: WheelsetForces) -> tuple[float, float]:
+    """Creep torques spinning the wheels up, -r Fx per wheel (N m); positive in braking."""
+    return -f.r_l * f.fx_l, -f.r_r * f.fx_r
+
+
+def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray:
+    """dx/dt of the model. u: cylinder pressure command per axle (Pa), no dead time.
+
+    The readable model function; Plant integrates the same equations with its own scheme.
+    """
+    p = ctx.params
+    s, V = float(x[0]), max(float(x[1]), 0.0)
+    kappa, cant, theta, dkappa, dcant = ctx.track.at(s)
+    cond = ctx.adhesion.at(s, t)
+    n = p.n_axles
+    dx = np.zeros_like(x, dtype=float)
+    dx[0] = V
+    V_dot = 0.0
+    for _ in range(2):  # load transfer depends on V_dot: one fixed-point pass
+        transfers = load_transfers(p, V_dot)
+        forces = []
+        for i in range(n):
+            y, yd, psi, psid, wl, wr, _pc = (
+                float(v) for v in x[2 + N_STATE * i : 2 + N_STATE * (i + 1)]
+            )
+            forces.append(
+                wheelset_forces(p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, transfers[i])
+            )
+        total_fx = sum(f.FX_l + f.FX_r for f in forces)
+        V_dot = (
+            total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, V)
+        ) / p.vehicle_mass
+    dx[1] = V_dot if (V > 0.0 or V_dot > 0.0) else 0.0  # eqs (20)-(21) restated
+    for i, f in enumerate(forces):
+        base = 2 + N_STATE * i
+        y, yd, psi, psid, wl, wr, pc = (float(v) for v in x[base : base + N_STATE])
+        t_brake = pc * p.brake_gain  # eq (24)
+        tq_l, tq_r = spin_torque(f)
+        if p.solid_axle:  # eqs (22)-(23) summed over the axle
+            wd = _spin_rate(0.5 * (wl + wr), tq_l + tq_r, t_brake, p.I_y)
+            wdl = wdr = wd
+        else:
+            wdl = _spin_rate(wl, tq_l, 0.5 * t_brake, 0.5 * p.I_y)
+            wdr = _spin_rate(wr, tq_r, 0.5 * t_brake, 0.5 * p.I_y)
+        ydd, psidd = lateral_yaw_accelerations(
+            p,
+            V,
+            V_dot,
+            kappa,
+            cant,
+            dkappa,
+            dcant,
+            y,
+            yd,
+            psi,
+            psid,
+            0.5 * (wl + wr),
+            f.FY_l + f.FY_r,
+            p.a * (f.fx_r - f.fx_l) + f.mz_l + f.mz_r,
+            f.n_r - f.n_l,
+        )
+        dx[base : base + N_STATE] = (
+            yd,
+            ydd,
+            psid,
+            psidd,
+            wdl,
+            wdr,
+            pressure_rate(pc, float(u[i]), p),
+        )
+    return dx
+
+
+def _spin_rate(omega: float, creep_torque: float, brake: float, inertia: float) -> float:
+    """omega_dot with the brake as Coulomb friction: sticks at 0 while creep torque <= brake."""
+    if omega > 0.0:
+        return (creep_torque - brake) / inertia
+    return max(creep_torque - brake, 0.0) / inertia
+
+
+# ------------------------------------------------------------------------------ outputs
+
+
+@dataclass(frozen=True)
+class TruthSample:
+    """Ground truth at t_k; fields named like rail_abs_msgs/TruthState."""
+
+    step: int
+    s: float
+    v: float
+    acceleration: float
+    curvature: float
+    cant: float
+    gradient: float
+    y: tuple[float, ...]
+    y_dot: tuple[float, ...]
+    psi: tuple[float, ...]
+    psi_dot: tuple[float, ...]
+    omega_left: tuple[float, ...]
+    omega_right: tuple[float, ...]
+    creepage_x_left: tuple[float, ...]
+    creepage_x_right: tuple[float, ...]
+    creepage_y: tuple[float, ...]
+    creepage_spin_left: tuple[float, ...]
+    creepage_spin_right: tuple[float, ...]
+    creepage_resultant_left: tuple[float, ...]
+    creepage_resultant_right: tuple[float, ...]
+    force_x_left: tuple[float, ...]
+    force_x_right: tuple[float, ...]
+    force_y_left: tuple[float, ...]
+    force_y_right: tuple[float, ...]
+    normal_force_left: tuple[float, ...]
+    normal_force_right: tuple[float, ...]
+    mu_available_left: tuple[float, ...]
+    mu_available_right: tuple[float, ...]
+    slip_speed_left: tuple[float, ...]
+    slip_speed_right: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class BrakeSample:
+    """Brake state at t_k; fields named like rail_abs_msgs/BrakeStatus (plant part)."""
+
+    demand_pressure: float  # (Pa)
+    pressure: tuple[float, ...]  # cylinder pressure per axle (Pa)
+    pressure_command: tuple[float, ...]  # valve command received by the plant (Pa)
+    torque: tuple[float, ...]  # brake torque per axle (N m)
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """Everything the plant publishes at t_k."""
+
+    t: float  # (s)
+    k: int  # step index (-)
+    stopped: bool  # vehicle at rest
+    truth: TruthSample
+    brake: BrakeSample
+    sensors: AxleSpeedSample
+
+
+# ------------------------------------------------------------------------------ the stepper
+
+
+class Plant:
+    """Steps the model one control period at a time (lock-step with a controller).
+
+    Plant(params, scenario) or Plant.from_scenario(scenario). `params` overrides the scenario's
+    vehicle parameters (e.g. for sweeps). step(valve_command) takes one supervised pressure command
+    per axle (Pa), advances exactly scenario.dt and returns the outputs at t_{k+1}.
+    """
+
+    def __init__(
+        self, params: VehicleParams, scenario: Scenario, *, max_substep: float | None = None
+    ) -> None:
+        self.params = params
+        self.scenario = scenario
+        self.dt = scenario.dt
+        h_max = scenario.max_substep if max_substep is None else max_substep
+        self.n_sub = max(1, math.ceil(self.dt / h_max - 1e-9))
+        self.h = self.dt / self.n_sub
+        self.n_axles = params.n_axles
+        self.track = scenario.track()
+        self.adhesion = scenario.adhesion()
+        self.context = ModelContext(params, self.track, self.adhesion)
+        self.t = 0.0
+        self.k = 0
+        self.s = scenario.s0
+        self.V = scenario.v0
+        self.V_dot = 0.0
+        self.stopped = scenario.v0 == 0.0
+        n = self.n_axles
+        self.y, self.yd, self.psi, self.psid = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        self.pressure = [0.0] * n
+        self.command = [0.0] * n
+        self.locked_l, self.locked_r = [False] * n, [False] * n
+        self._init_lateral()
+        omega0 = self.V / params.r0
+        self.omega_l, self.omega_r = [omega0] * n, [omega0] * n
+        self._dead = DeadTime(params.dead_time, self.dt, (0.0,) * n)
+        self._sensors = SensorModel(scenario.sensors, n)
+        self._evaluate()
+        self._sample = self._sensors.sample(self.axle_omega(), self.V, self._specific_force())
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs: float) -> Plant:
+        """A plant with the scenario's own vehicle parameters."""
+        return cls(scenario.params, scenario, **kwargs)
+
+    # -------------------------------------------------------------- state access
+
+    def _init_lateral(self) -> None:
+        if self.scenario.initial_lateral != "steady" or self.V <= 0.0:
+            return
+        kappa, cant, *_ = self.track.at(self.s)
+        cond = self.adhesion.at(self.s, 0.0)
+        q0 = small_creep_factor(self.params, cond.kA, cond.kS)
+        y0, psi0 = steady_state(self.params, self.V, kappa, cant, q0)
+        self.y = [float(y0)] * self.n_axles
+        self.psi = [float(psi0)] * self.n_axles
+
+    def state_vector(self) -> np.ndarray:
+        """The state as rhs's x."""
+        x = [self.s, self.V]
+        for i in range(self.n_axles):
+            x += [
+                self.y[i],
+                self.yd[i],
+                self.psi[i],
+                self.psid[i],
+                self.omega_l[i],
+                self.omega_r[i],
+                self.pressure[i],
+            ]
+        return np.array(x)
+
+    def axle_omega(self) -> list[float]:
+        """Mean spin of each axle's wheels (rad/s)."""
+        return [0.5 * (a + b) for a, b in zip(self.omega_l, self.omega_r, strict=True)]
+
+    def _specific_force(self) -> float:
+        return self.V_dot + self.params.g * math.sin(self._geom[2])
+
+    # -------------------------------------------------------------- evaluation
+
+    def _evaluate(self) -> None:
+        """Forces at the present state (cached for output and the next sub-step)."""
+        p = self.params
+        self._geom = self.track.at(self.s)
+        kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
+        self._cond = self.adhesion.at(self.s, self.t)
+        transfers = load_transfers(p, self.V_dot) if self.n_axles > 1 else [0.0]
+        self._forces = [
+            wheelset_forces(
+                p,
+                self._cond,
+                self.V,
+                kappa,
+                cant,
+                self.y[i],
+                self.yd[i],
+                self.psi[i],
+                self.psid[i],
+                self.omega_l[i],
+                self.omega_r[i],
+                transfers[i],
+            )
+            for i in range(self.n_axles)
+        ]
+        if self.stopped:
+            self.V_dot = 0.0
+            return
+        total_fx = sum(f.FX_l + f.FX_r for f in self._forces)
+        self.V_dot = (
+            total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, self.V)
+        ) / p.vehicle_mass
+
+    # -------------------------------------------------------------- stepping
+
+    def step(self, valve_command: Sequence[float] | np.ndarray) -> PlantOutput:
+        """Advance one control period with the supervised pressure command per axle (Pa)."""
+        self.advance(valve_command)
+        return self.observe()
+
+    def advance(self, valve_command: Sequence[float] | np.ndarray) -> None:
+        """step() without building the output record (the in-process runner's hot path)."""
+        command = self._check_command(valve_command)
+        self.command = list(command)
+        delayed = self._dead.push(command)
+        for _ in range(self.n_sub):
+            self._substep(self.h, delayed)
+        self.k += 1
+        self.t = self.k * self.dt
+        self._sample = self._sensors.sample(self.axle_omega(), self.V, self._specific_force())
+
+    def _check_command(self, valve_command: object) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in valve_command)  # type: ignore[attr-defined]
+        except (TypeError, ValueError) as err:
+            raise InputError(f"valve command {valve_command!r}: not a sequence of numbers") from err
+        if len(values) != self.n_axles:
+            raise InputError(
+                f"valve command has {len(values)} entries; the plant has {self.n_axles} axle(s)"
+            )
+        for i, value in enumerate(values):
+            if not math.isfinite(value):
+                raise InputError(f"valve command[{i}] = {value!r}: NaN and inf are refused")
+        p_max = self.params.p_max
+        return tuple(min(max(v, 0.0), p_max) for v in values)
+
+    def _substep(self, h: float, command: tuple[float, ...]) -> None:
+        p = self.params
+        for i in range(self.n_axles):  # actuator, exact lag
+            self.pressure[i] = actuator_step(self.pressure[i], command[i], h, p)
+        if self.stopped:
+            self.t += h
+            self._evaluate()
+            return
+        V = self.V
+        theta = self._geom[2]
+        v_ref = V if V > V_MIN else V_MIN
+        spin_plan = [self._spin_plan(i, h, v_ref) for i in range(self.n_axles)]
+        # vehicle equation, implicit in the creep forces: M dV = h (F0 + G - C_V dV + C_r d_omega)
+        force0 = sum(f.FX_l + f.FX_r for f in self._forces)
+        gravity = -p.vehicle_mass * p.g * math.sin(theta) - resistance(p, V)
+        rhs_v = force0 + gravity
+        lhs_v = p.vehicle_mass
+        for plan in spin_plan:
+            for c_r, c_v, alpha, beta, _free in plan:
+                rhs_v += c_r * alpha
+                lhs_v += h * (c_v - c_r * beta)
+        dV = h * rhs_v / lhs_v
+        V_new = V + dV
+        self._lateral_substep(h, v_ref)
+        if V_new <= 0.0:
+            self._stop(h, V, V_new)
+            return
+        for i, plan in enumerate(spin_plan):
+            self._apply_spin(i, plan, dV)
+        self.s += 0.5 * h * (V + V_new)
+        self.V = V_new
+        self.t += h
+        self._evaluate()
+        if not math.isfinite(self.V) or not math.isfinite(self.s):
+            raise IntegrationError(f"non-finite state at t = {self.t}: V = {self.V}, s = {self.s}")
+
+    def _spin_plan(
+        self, i: int, h: float, v_ref: float
+    ) -> list[tuple[float, float, float, float, bool]]:
+        """Per spin degree of freedom: (C_r, C_V, alpha, beta, free) with d_omega = alpha + beta dV.
+
+        C_r = sum c r, C_V = sum c r omega / V with the secant damping c = q f11 / V of each wheel.
+        """
+        p = self.params
+        f = self._forces[i]
+        t_brake = self.pressure[i] * p.brake_gain  # eq (24)
+        c_l, c_r = f.q_l * p.f11 / v_ref, f.q_r * p.f11 / v_ref
+        wl, wr = self.omega_l[i], self.omega_r[i]
+        tq_l, tq_r = spin_torque(f)
+        if p.solid_axle:
+            wheels = [(c_l, f.r_l, wl), (c_r, f.r_r, wr)]
+            return [_spin_dof(wheels, 0.5 * (wl + wr), tq_l + tq_r, t_brake, p.I_y, h, v_ref)]
+        return [
+            _spin_dof([(c_l, f.r_l, wl)], wl, tq_l, 0.5 * t_brake, 0.5 * p.I_y, h, v_ref),
+            _spin_dof([(c_r, f.r_r, wr)], wr, tq_r, 0.5 * t_brake, 0.5 * p.I_y, h, v_ref),
+        ]
+
+    def _apply_spin(
+        self, i: int, plan: list[tuple[float, float, float, float, bool]], dV: float
+    ) -> None:
+        if self.params.solid_axle:
+            _, _, alpha, beta, free = plan[0]
+            omega = self.omega_l[i] + alpha + beta * dV if free else 0.0
+            omega = max(omega, 0.0)  # the brake never turns a wheel backwards: lock
+            self.omega_l[i] = self.omega_r[i] = omega
+            return
+        for side, (_, _, alpha, beta, free) in enumerate(plan):
+            spins = self.omega_l if side == 0 else self.omega_r
+            spins[i] = max(spins[i] + alpha + beta * dV, 0.0) if free else 0.0
+
+    def _lateral_substep(self, h: float, v_ref: float) -> None:
+        """Lateral and yaw: velocities implicit in their creep damping, then positions."""
+        p = self.params
+        kappa, cant, _theta, dkappa, dcant = self._geom
+        cos_d = math.cos(p.delta0)
+        for i, f in enumerate(self._forces):
+            ydd, psidd = lateral_yaw_accelerations(
+                p,
+                self.V,
+                self.V_dot,
+                kappa,
+                cant,
+                dkappa,
+                dcant,
+                self.y[i],
+                self.yd[i],
+                self.psi[i],
+                self.psid[i],
+                0.5 * (self.omega_l[i] + self.omega_r[i]),
+                f.FY_l + f.FY_r,
+                p.a * (f.fx_r - f.fx_l) + f.mz_l + f.mz_r,
+                f.n_r - f.n_l,
+            )
+            q_sum = f.q_l + f.q_r
+            damp_y = (q_sum * p.f22 * cos_d * cos_d / v_ref + p.c_y) / p.m_wheelset
+            damp_psi = (q_sum * (p.f11 * p.a * p.a + p.f33 * cos_d) / v_ref + p.c_psi) / p.I_z
+            self.yd[i] += h * ydd / (1.0 + h * damp_y)
+            self.psid[i] += h * psidd / (1.0 + h * damp_psi)
+            self.y[i] += h * self.yd[i]
+            self.psi[i] += h * self.psid[i]
+
+    def _stop(self, h: float, V: float, V_new: float) -> None:
+        """The vehicle comes to rest inside this sub-step; the wheels stop with it."""
+        fraction = V / (V - V_new) if V_new < V else 0.0
+        self.s += 0.5 * V * fraction * h
+        self.V = 0.0
+        self.t += h
+        n = self.n_axles
+        self.omega_l, self.omega_r = [0.0] * n, [0.0] * n
+        self.yd, self.psid = [0.0] * n, [0.0] * n
+        self.stopped = True
+        self.stop_time = self.t - h + fraction * h
+        self._evaluate()
+
+    # -------------------------------------------------------------- outputs
+
+    def observe(self) -> PlantOutput:
+        """Outputs at the present t_k."""
+        p = self.params
+        fs = self._forces
+        kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
+        _, _, demand_pressure = self.scenario.demand_at(self.t, self.s)
+        rest = self.stopped
+
+        def col(name: str) -> tuple[float, ...]:
+            return tuple(0.0 if rest else float(getattr(f, name)) for f in fs)
+
+        gx_l, gx_r, gy = col("gx_l"), col("gx_r"), col("gy")
+        truth = TruthSample(
+            step=self.k,
+            s=self.s,
+            v=self.V,
+            acceleration=self.V_dot,
+            curvature=kappa,
+            cant=cant,
+            gradient=theta,
+            y=tuple(self.y),
+            y_dot=tuple(self.yd),
+            psi=tuple(self.psi),
+            psi_dot=tuple(self.psid),
+            omega_left=tuple(self.omega_l),
+            omega_right=tuple(self.omega_r),
+            creepage_x_left=gx_l,
+            creepage_x_right=gx_r,
+            creepage_y=gy,
+            creepage_spin_left=col("gsp_l"),
+            creepage_spin_right=col("gsp_r"),
+            creepage_resultant_left=tuple(math.hypot(a, b) for a, b in zip(gx_l, gy, strict=True)),
+            creepage_resultant_right=tuple(math.hypot(a, b) for a, b in zip(gx_r, gy, strict=True)),
+            force_x_left=col("FX_l"),
+            force_x_right=col("FX_r"),
+            force_y_left=col("FY_l"),
+            force_y_right=col("FY_r"),
+            normal_force_left=tuple(f.n_l for f in fs),
+            normal_force_right=tuple(f.n_r for f in fs),
+            mu_available_left=tuple(f.mu_l for f in fs),
+            mu_available_right=tuple(f.mu_r for f in fs),
+            slip_speed_left=col("w_l"),
+            slip_speed_right=col("w_r"),
+        )
+        brake = BrakeSample(
+            demand_pressure=demand_pressure,
+            pressure=tuple(self.pressure),
+            pressure_command=tuple(self.command),
+            torque=tuple(pc * p.brake_gain for pc in self.pressure),
+        )
+        return PlantOutput(self.t, self.k, self.stopped, truth, brake, self._sample)
+
+    @property
+    def sensor_sample(self) -> AxleSpeedSample:
+        """The sensor sample taken at the present t_k."""
+        return self._sample
+
+    @property
+    def forces(self) -> list[WheelsetForces]:
+        """Contact-model quantities per wheelset at the present state."""
+        return self._forces
+
+
+def _spin_dof(
+    wheels: list[tuple[float, float, float]],
+    omega: float,
+    creep_torque: float,
+    t_brake: float,
+    inertia: float,
+    h: float,
+    v_ref: float,
+) -> tuple[float, float, float, float, bool]:
+    """Linearised implicit Euler of one spin equation with stick logic.
+
+    wheels: (c, r, omega_w) of the wheels on this spin degree of freedom.
+    Returns (C_r, C_V, alpha, beta, free).
+    """
+    c_r = sum(c * r for c, r, _ in wheels)
+    c_rr = sum(c * r * r for c, r, _ in wheels)
+    c_v = sum(c * r * w for c, r, w in wheels) / v_ref
+    c_rv = sum(c * r * r * w for c, r, w in wheels) / v_ref
+    if omega <= 0.0 and creep_torque <= t_brake:
+        return 0.0, 0.0, 0.0, 0.0, False  # locked and sticking
+    denom = inertia + h * c_rr
+    return c_r, c_v, h * (creep_torque - t_brake) / denom, h * c_rv / denom, True

@@ -1,0 +1,280 @@
+"""In-process scenario runner: a whole stop with a Python controller and no ROS.
+
+Order per control step k (the lock-step graph order): observe the state k -> the controller
+answers state k -> the valve hook turns the answer into the valve command -> the plant steps with
+it to k + 1. The default valve hook clamps the answer into [0, demand pressure]; the lead's
+supervisor can be inserted as `valve=`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from typing import Any
+
+import numpy as np
+
+from rail_abs_controller.api import ControllerInput
+from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.params import VehicleParams
+from rail_abs_sim.model.plant import Plant
+from rail_abs_sim.model.scenario import Scenario
+
+ValveHook = Callable[[float, tuple[float, ...], float], Sequence[float]]
+
+
+class _FromScenario:
+    """Sentinel: use the controller the scenario names."""
+
+    def __repr__(self) -> str:
+        return "FROM_SCENARIO"
+
+
+FROM_SCENARIO: Any = _FromScenario()
+
+_BUILTIN_PLUGINS = {"bang_bang": "rail_abs_controller.plugins.bang_bang:BangBang"}
+
+
+def clamp_to_demand(
+    t: float, command: tuple[float, ...], demand_pressure: float
+) -> tuple[float, ...]:
+    """Default valve hook: each axle's command clamped into [0, demand pressure]."""
+    del t
+    return tuple(min(max(c, 0.0), demand_pressure) for c in command)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Time series (one row per control instant t_k) and summary of one run."""
+
+    scenario: str
+    controller: str | None
+    t: np.ndarray  # (s)
+    s: np.ndarray  # (m)
+    v: np.ndarray  # (m/s)
+    acceleration: np.ndarray  # (m/s^2)
+    omega: np.ndarray  # mean axle spin, shape (n, n_axles) (rad/s)
+    creepage_x: np.ndarray  # per axle, the larger wheel (-)
+    creepage_y: np.ndarray  # per axle (-)
+    slip_resultant: np.ndarray  # per axle, the larger wheel (-)
+    pressure: np.ndarray  # cylinder pressure per axle (Pa)
+    command: np.ndarray  # valve command per axle after the hook (Pa)
+    torque: np.ndarray  # brake torque per axle (N m)
+    demand_pressure: np.ndarray  # (Pa)
+    y: np.ndarray  # lateral displacement per axle (m)
+    psi: np.ndarray  # yaw per axle (rad)
+    stopping_distance: float  # distance from the first brake demand to rest or end (m)
+    stopping_time: float  # time from the first brake demand to rest or end (s)
+    end_reason: str  # stopped | time_limit | distance | stop_speed
+    wheel_rest_time: float  # when every wheel last came to rest and stayed (s), NaN if never
+    steps: int  # control steps run (-)
+    wall_time: float  # wall-clock time of the loop (s)
+
+
+def load_controller(name: str, n_axles: int, params: dict[str, float] | None = None) -> Any:
+    """Instantiate a controller plugin by name: the entry-point group, then the built-ins."""
+    cls = None
+    try:
+        for ep in entry_points(group="rail_abs_controller.plugins"):
+            if ep.name == name:
+                cls = ep.load()
+                break
+    except Exception:
+        cls = None
+    if cls is None and name in _BUILTIN_PLUGINS:
+        module, attr = _BUILTIN_PLUGINS[name].split(":")
+        cls = getattr(importlib.import_module(module), attr)
+    if cls is None:
+        raise ScenarioError(
+            "controller.name", name, f"an installed plugin, e.g. {sorted(_BUILTIN_PLUGINS)}"
+        )
+    return cls(n_axles, params or {})
+
+
+def run(
+    scenario: Scenario,
+    controller: Any = FROM_SCENARIO,
+    *,
+    dt: float | None = None,
+    max_substep: float | None = None,
+    params: VehicleParams | None = None,
+    valve: ValveHook | None = None,
+    record: bool = True,
+) -> RunResult:
+    """Run one scenario to its end condition.
+
+    controller: FROM_SCENARIO (default) builds the scenario's plugin; None runs ABS off (the
+    valve follows the demand); a Controller instance is used as given (reset first).
+    dt overrides the control period, max_substep the integration step, params the vehicle.
+    """
+    if dt is not None:
+        scenario = scenario.replace(dt=dt, max_substep=min(scenario.max_substep, dt))
+    p = params or scenario.params
+    if controller is FROM_SCENARIO:
+        controller = (
+            None
+            if scenario.controller is None
+            else load_controller(scenario.controller, p.n_axles, dict(scenario.controller_params))
+        )
+    if controller is not None:
+        controller.reset()
+    hook = valve or clamp_to_demand
+    plant = Plant(p, scenario, max_substep=max_substep)
+    n = p.n_axles
+    end = scenario.end
+    max_steps = math.ceil(end.t_max / plant.dt - 1e-9)
+    rows: list[tuple] = []
+    t_start_brake = math.nan
+    s_start_brake = math.nan
+    rest_since = math.nan
+    end_reason = "time_limit"
+    wall0 = time.perf_counter()
+    r0 = p.r0
+    for _ in range(max_steps + 1):
+        t, s, V = plant.t, plant.s, plant.V
+        _, _, demand_p = scenario.demand_at(t, s)
+        if demand_p > 0.0 and math.isnan(t_start_brake):
+            t_start_brake, s_start_brake = t, s
+        omega = plant.axle_omega()
+        cx, cy, cres = _axle_creepages(plant)
+        if plant.stopped:
+            rest_since = plant.stop_time if math.isnan(rest_since) else rest_since
+        elif max(plant.omega_l + plant.omega_r) <= 0.0:
+            rest_since = t if math.isnan(rest_since) else rest_since
+        else:
+            rest_since = math.nan
+        if record:
+            rows.append(
+                (
+                    t,
+                    s,
+                    V,
+                    plant.V_dot,
+                    omega,
+                    cx,
+                    cy,
+                    cres,
+                    tuple(plant.pressure),
+                    tuple(plant.command),
+                    demand_p,
+                    tuple(plant.y),
+                    tuple(plant.psi),
+                )
+            )
+        reason = _end_reason(plant, scenario, s_start_brake)
+        if reason:
+            end_reason = reason
+            break
+        if plant.k >= max_steps:
+            break
+        if controller is None:
+            answer: tuple[float, ...] = (demand_p,) * n
+        else:
+            inp = ControllerInput(
+                t=t,
+                step=plant.k,
+                v=V,
+                acceleration=plant.V_dot,
+                demand_pressure=demand_p,
+                wheel_radius=r0,
+                omega=tuple(omega),
+                axle_speed_measured=plant.sensor_sample.axle_speed,
+                creepage_x=cx,
+                creepage_y=cy,
+                slip_resultant=cres,
+                pressure=tuple(plant.pressure),
+            )
+            answer = tuple(controller.step(inp).pressure)
+        plant.advance(hook(t, answer, demand_p))
+    wall = time.perf_counter() - wall0
+    return _result(
+        scenario,
+        controller,
+        rows,
+        plant,
+        n,
+        t_start_brake,
+        s_start_brake,
+        rest_since,
+        end_reason,
+        wall,
+    )
+
+
+def _axle_creepages(plant: Plant) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """Per axle: larger longitudinal creepage, lateral creepage, larger resultant."""
+    if plant.stopped:
+        zeros = (0.0,) * plant.n_axles
+        return zeros, zeros, zeros
+    cx, cy, cres = [], [], []
+    for f in plant.forces:
+        cx.append(max(f.gx_l, f.gx_r))
+        cy.append(f.gy)
+        cres.append(max(math.hypot(f.gx_l, f.gy), math.hypot(f.gx_r, f.gy)))
+    return tuple(cx), tuple(cy), tuple(cres)
+
+
+def _end_reason(plant: Plant, scenario: Scenario, s_start: float) -> str:
+    end = scenario.end
+    if plant.stopped:
+        return "stopped"
+    if end.stop_speed > 0.0 and end.stop_speed >= plant.V:
+        return "stop_speed"
+    if end.distance is not None and plant.s - scenario.s0 >= end.distance:
+        return "distance"
+    del s_start
+    return ""
+
+
+def _result(
+    scenario: Scenario,
+    controller: Any,
+    rows: list[tuple],
+    plant: Plant,
+    n: int,
+    t_brake: float,
+    s_brake: float,
+    rest_since: float,
+    end_reason: str,
+    wall: float,
+) -> RunResult:
+    def column(i: int, width: int | None = None) -> np.ndarray:
+        if not rows:
+            return np.zeros((0, width) if width else 0)
+        return np.array([r[i] for r in rows], dtype=float)
+
+    t_end = plant.stop_time if plant.stopped else plant.t
+    t0 = 0.0 if math.isnan(t_brake) else t_brake
+    s0 = scenario.s0 if math.isnan(s_brake) else s_brake
+    p = plant.params
+    pressure = column(8, n)
+    return RunResult(
+        scenario=scenario.name,
+        controller=None
+        if controller is None
+        else getattr(controller, "NAME", type(controller).__name__),
+        t=column(0),
+        s=column(1),
+        v=column(2),
+        acceleration=column(3),
+        omega=column(4, n),
+        creepage_x=column(5, n),
+        creepage_y=column(6, n),
+        slip_resultant=column(7, n),
+        pressure=pressure,
+        command=column(9, n),
+        torque=pressure * p.brake_gain,
+        demand_pressure=column(10),
+        y=column(11, n),
+        psi=column(12, n),
+        stopping_distance=plant.s - s0,
+        stopping_time=t_end - t0,
+        end_reason=end_reason,
+        wheel_rest_time=rest_since,
+        steps=plant.k,
+        wall_time=wall,
+    )
