@@ -157,7 +157,9 @@ def test_reads_a_bag_from_another_mcap_writer(tmp_path: Path) -> None:
             header = types["std_msgs/msg/Header"](stamp=stamp, frame_id="")
             msg = types[msgtype](header=header, demand=0.2 * k, emergency=False, pressure=1e4 * k)
             raw = store.serialize_cdr(msg, msgtype)
-            writer.add_message(channel, log_time=10**12 + k, data=raw, publish_time=10**12 + k)
+            writer.add_message(
+                channel, log_time=10**12 + k, data=bytes(raw), publish_time=10**12 + k
+            )
         writer.finish()
     series = read_bag(path)["/rail/brake/demand"]
     assert list(series["header.stamp"]) == [0.0, 1.0, 2.0, 3.0, 4.0]

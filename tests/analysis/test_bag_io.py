@@ -130,7 +130,7 @@ def _expected(msg: Any, msgtype: str, prefix: str = "") -> dict[str, Any]:
         if nodetype == 2 and desc == "builtin_interfaces/msg/Time":
             flat[key] = (value.sec * 10**9 + value.nanosec) * 1e-9
         elif nodetype == 2:
-            flat.update(_expected(value, desc, f"{key}."))
+            flat.update(_expected(value, str(desc), f"{key}."))
         else:
             flat[key] = value
     return flat
