@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from conftest import SHORT
+from analysis_runs import SHORT, BagFactory
 
 from rail_abs_sim.analysis.assertions import (
     assert_no_messages_lost,
@@ -19,9 +18,6 @@ from rail_abs_sim.analysis.assertions import (
     load,
 )
 from rail_abs_sim.analysis.metrics import SIM, TRUTH
-from rail_abs_sim.analysis.synthetic import SyntheticRun
-
-BagFactory = Callable[[SyntheticRun], Path]
 
 
 def test_helpers_pass_on_a_good_run(short_bag: Path) -> None:

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from analysis_runs import BagFactory
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -15,8 +15,6 @@ from mcap.writer import CompressionType, Writer
 from rail_abs_sim.analysis.cli import report_main
 from rail_abs_sim.analysis.synthetic import TOPICS, SyntheticRun
 from rail_abs_sim.bag import BagReadError, message_definition, read_bag, typestore
-
-BagFactory = Callable[[SyntheticRun], Path]
 
 
 def _chunk_offsets(mcap: Path) -> list[tuple[int, int]]:

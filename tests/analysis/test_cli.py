@@ -6,18 +6,15 @@ import json
 import re
 import subprocess
 import sys
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from conftest import SHORT
+from analysis_runs import SHORT, BagFactory
 
 from rail_abs_sim.analysis.__main__ import main
 from rail_abs_sim.analysis.cli import compare_main, report_main
-from rail_abs_sim.analysis.synthetic import SyntheticRun
 
-BagFactory = Callable[[SyntheticRun], Path]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # "ABS off": a longer, locked stop on both axles.
 LOCKED = replace(SHORT, decel=0.8, duration=14.5, locks=((0, 2.0, 12.0), (1, 2.0, 12.0)))

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from conftest import SHORT
+from analysis_runs import SHORT, BagFactory
 
 from rail_abs_sim.analysis.metrics import (
     BRAKE,
@@ -24,7 +23,6 @@ from rail_abs_sim.analysis.metrics import (
 from rail_abs_sim.analysis.synthetic import FULL_PRESSURE, TOPICS, SyntheticRun
 from rail_abs_sim.bag import read_bag
 
-BagFactory = Callable[[SyntheticRun], Path]
 KINEMATIC = (TRUTH, DEMAND)  # enough topics for the stopping metrics: keeps the bags small
 
 

@@ -2,18 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
-from conftest import SHORT
+from analysis_runs import SHORT, BagFactory
 
 from rail_abs_sim.analysis.metrics import COMMAND
 from rail_abs_sim.analysis.regression import Divergence, compare_commands
-from rail_abs_sim.analysis.synthetic import SyntheticRun
 
-BagFactory = Callable[[SyntheticRun], Path]
 RECORDED = replace(SHORT, topics=(COMMAND,))
 
 
