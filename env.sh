@@ -14,4 +14,6 @@ source "$_rail_abs_root/ros2_ws/install/setup.bash"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RAIL_ABS_ROOT="$_rail_abs_root"
+# run_scenario, report and compare as plain commands (ros2 run works too, where installed)
+export PATH="$_rail_abs_root/ros2_ws/install/rail_abs_sim/lib/rail_abs_sim:$PATH"
 unset _rail_abs_root

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from support.ros_env import REPO, isolated_env
 
 pytestmark = pytest.mark.graph
@@ -28,6 +29,7 @@ def test_message_set_is_complete():
         "SupervisionEvent",
         "BrakeStatus",
         "AbsStatus",
+        "ControlTiming",
         "SimStatus",
     }
 

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/BrakeStatus.msg"
   "msg/AbsStatus.msg"
   "msg/SimStatus.msg"
+  "msg/ControlTiming.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

@@ -1,6 +1,6 @@
 # Run phase and end reason of the plant, with per-topic published counts.
 
-uint8 PHASE_STARTING = 0          # waiting for the graph to connect
+uint8 PHASE_STARTING = 0          # reserved: the plant publishes nothing before the graph connects
 uint8 PHASE_RUNNING = 1           # integrating
 uint8 PHASE_FINISHED = 2          # run over; end_reason says why
 

@@ -10,6 +10,7 @@ COMMAND = "rail/brake/command"
 BRAKE_STATUS = "rail/brake/status"
 ABS_STATUS = "rail/abs/status"
 SIM_STATUS = "rail/sim/status"
+TIMING = "rail/sim/timing"
 
 TYPES: dict[str, str] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
@@ -20,10 +21,11 @@ TYPES: dict[str, str] = {
     BRAKE_STATUS: "rail_abs_msgs/msg/BrakeStatus",
     ABS_STATUS: "rail_abs_msgs/msg/AbsStatus",
     SIM_STATUS: "rail_abs_msgs/msg/SimStatus",
+    TIMING: "rail_abs_msgs/msg/ControlTiming",
 }
 
 # Topics the plant publishes; SimStatus reports a published count for each.
-PLANT_TOPICS = (CLOCK, TRUTH, SENSORS, BRAKE_STATUS, SIM_STATUS)
+PLANT_TOPICS = (CLOCK, TRUTH, SENSORS, BRAKE_STATUS, SIM_STATUS, TIMING)
 
 
 def resolved(topic: str, namespace: str = "/") -> str:

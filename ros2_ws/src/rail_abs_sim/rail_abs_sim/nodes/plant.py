@@ -1,0 +1,416 @@
+"""The plant node: owns the wheelset model, simulated time and the brake unit's supervision.
+
+Lock-step (default): for step k the plant publishes /clock, the sensors, the brake status and the
+truth state, all stamped t_k; it waits for the driver's demand and the controller's command that
+answer t_k; the supervisor turns them into valve commands; the model advances one period to
+t_{k+1}. Results do not depend on machine load. Real-time mode paces the steps by the wall clock
+and uses the latest command, measuring latency and deadline misses (rail/sim/timing).
+
+The run ends when the vehicle is at rest, or at the scenario's time or distance limit. The final
+state is answered like every other, then rail/sim/status reports the end and the published counts.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from array import array
+from collections.abc import Sequence
+from dataclasses import fields
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from rail_abs_controller.ros import (
+    LOSSLESS_QOS,
+    declare_bool,
+    declare_float,
+    declare_str,
+    ros_session,
+)
+from rail_abs_msgs.msg import (
+    AxleSpeed,
+    BrakeCommand,
+    BrakeDemand,
+    BrakeStatus,
+    ControlTiming,
+    SimStatus,
+    SupervisionEvent,
+    TruthState,
+)
+from rail_abs_sim import topics
+from rail_abs_sim.model.plant import Plant, PlantOutput, TruthSample
+from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
+
+_TRUTH_ARRAYS = tuple(f.name for f in fields(TruthSample) if f.type == "tuple[float, ...]")
+_TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
+
+
+class PlantNode(Node):
+    """Thin adapter: callbacks store the latest messages, the step loop consumes them."""
+
+    def __init__(self) -> None:
+        super().__init__("plant")
+        path = declare_str(self, "scenario", "", "scenario YAML file")
+        self.mode = declare_str(self, "mode", "lockstep", "lockstep | realtime")
+        self.expect_controller = declare_bool(
+            self, "expect_controller", True, "a controller answers each state (False: ABS off)"
+        )
+        self.expect_recorder = declare_bool(
+            self, "expect_recorder", False, "wait for a recorder before the first step"
+        )
+        self.answer_timeout = declare_float(
+            self,
+            "answer_timeout",
+            2.0,
+            "lock-step wall wait for an answer to one state (s)",
+            0.0,
+            600.0,
+        )
+        self.start_timeout = declare_float(
+            self, "start_timeout", 60.0, "wall wait for the graph to connect (s)", 0.0, 3600.0
+        )
+        self.settle_time = declare_float(
+            self, "settle_time", 0.5, "wall wait after the graph connected (s)", 0.0, 60.0
+        )
+        self.progress_period = declare_float(
+            self, "progress_period", 1.0, "simulated time between progress lines (s)", 0.0, 3600.0
+        )
+        supervision = SupervisionParams(
+            command_timeout=declare_float(
+                self, "command_timeout", 0.1, "age at which a command is stale (s)", 1e-6, 60.0
+            ),
+            max_vent_time=declare_float(
+                self, "max_vent_time", 7.0, "longest continuous venting (s)", 1e-3, 600.0
+            ),
+            vent_fraction=declare_float(
+                self, "vent_fraction", 0.5, "venting: command below this x demand (-)", 0.0, 1.0
+            ),
+        )
+        if self.mode not in ("lockstep", "realtime"):
+            msg = f"parameter mode = {self.mode!r}: allowed lockstep | realtime"
+            raise ValueError(msg)
+        if not path:
+            msg = "parameter scenario = '': give the scenario file, e.g. -p scenario:=paper.yaml"
+            raise ValueError(msg)
+        dt = declare_float(
+            self, "dt", 0.0, "control period overriding the scenario's; 0 keeps it (s)", 0.0, 1.0
+        )
+        scenario = load_scenario(path)
+        self.scenario = scenario.replace(dt=dt) if dt > 0.0 else scenario
+        self.model = Plant.from_scenario(self.scenario)
+        self.supervisor = Supervisor(self.model.n_axles, supervision)
+        self.dt_ns = round(self.scenario.dt * 1e9)
+        self.exit_code = 0
+        self._commands: dict[int, BrakeCommand] = {}
+        self._demands: dict[int, BrakeDemand] = {}
+        self._valve: ValveState | None = None
+        self._demand_pressure = 0.0
+        self._missed = False
+        self._published = {name: 0 for name in topics.PLANT_TOPICS}
+        self._pubs = {
+            topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, LOSSLESS_QOS),
+            topics.TRUTH: self.create_publisher(TruthState, topics.TRUTH, LOSSLESS_QOS),
+            topics.SENSORS: self.create_publisher(AxleSpeed, topics.SENSORS, LOSSLESS_QOS),
+            topics.BRAKE_STATUS: self.create_publisher(
+                BrakeStatus, topics.BRAKE_STATUS, LOSSLESS_QOS
+            ),
+            topics.SIM_STATUS: self.create_publisher(SimStatus, topics.SIM_STATUS, LOSSLESS_QOS),
+            topics.TIMING: self.create_publisher(ControlTiming, topics.TIMING, LOSSLESS_QOS),
+        }
+        self.create_subscription(BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS)
+        self.create_subscription(BrakeDemand, topics.DEMAND, self._on_demand, LOSSLESS_QOS)
+        self._sent_wall: dict[int, float] = {}
+        self._latency: dict[int, float] = {}
+        self._names = {t: self.resolve_topic_name(t) for t in topics.PLANT_TOPICS}
+
+    # ---------------------------------------------------------------- callbacks store
+
+    def _on_command(self, msg: BrakeCommand) -> None:
+        step = int(msg.answers_step)
+        self._commands[step] = msg
+        sent = self._sent_wall.pop(step, None)
+        if sent is not None:
+            self._latency[step] = time.monotonic() - sent
+
+    def _on_demand(self, msg: BrakeDemand) -> None:
+        self._demands[_ns(msg.header.stamp) // self.dt_ns] = msg
+
+    # ---------------------------------------------------------------- publishing
+
+    def _publish(self, topic: str, msg: Any) -> None:
+        self._pubs[topic].publish(msg)
+        self._published[topic] += 1
+
+    def publish_outputs(self, out: PlantOutput, demand_pressure: float) -> None:
+        stamp = _stamp(out.k * self.dt_ns)
+        clock = Clock()
+        clock.clock = stamp
+        self._publish(topics.CLOCK, clock)
+        self._publish(topics.SENSORS, sensors_message(out, stamp))
+        self._publish(topics.BRAKE_STATUS, self._brake_message(out, stamp, demand_pressure))
+        self._sent_wall[out.k] = time.monotonic()
+        self._publish(topics.TRUTH, truth_message(out, stamp))  # last: it triggers the answers
+
+    def _brake_message(self, out: PlantOutput, stamp: Any, demand_pressure: float) -> BrakeStatus:
+        msg = BrakeStatus()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "track"
+        msg.demand_pressure = float(demand_pressure)
+        msg.pressure = array("d", out.brake.pressure)
+        msg.pressure_command = array("d", out.brake.pressure_command)
+        msg.torque = array("d", out.brake.torque)
+        valve = self._valve
+        n = self.model.n_axles
+        msg.vent_time = array("d", valve.vent_time if valve else (0.0,) * n)
+        msg.supervision = array("B", valve.supervision if valve else (0,) * n)
+        msg.events = [event_message(e) for e in valve.events] if valve else []
+        counters = self.supervisor.counters
+        msg.commands_rejected = counters.rejected
+        msg.commands_clamped = counters.clamped
+        msg.commands_stale = counters.stale_steps
+        return msg
+
+    def publish_status(self, step: int, phase: int, end_reason: int, detail: str) -> None:
+        msg = SimStatus()
+        msg.header.stamp = _stamp(step * self.dt_ns)
+        msg.phase = phase
+        msg.end_reason = end_reason
+        msg.detail = detail
+        msg.step = step
+        self._published[topics.SIM_STATUS] += 1  # this message counts itself
+        msg.topics = [self._names[t] for t in topics.PLANT_TOPICS]
+        msg.published = [self._published[t] for t in topics.PLANT_TOPICS]
+        self._pubs[topics.SIM_STATUS].publish(msg)
+
+    def publish_timing(self, step: int, missed: bool) -> None:
+        msg = ControlTiming()
+        msg.header.stamp = _stamp(step * self.dt_ns)
+        msg.step = step
+        msg.latency = float(self._latency.pop(step, math.nan))
+        msg.deadline_miss = missed
+        self._publish(topics.TIMING, msg)
+
+    # ---------------------------------------------------------------- the step loop
+
+    def answered(self, step: int) -> bool:
+        command_ok = not self.expect_controller or step in self._commands
+        return command_ok and step in self._demands
+
+    def valve_for(self, step: int, t: float, demand_pressure: float) -> tuple[float, ...]:
+        """Supervised valve commands for the period after step (ABS off: the demand itself)."""
+        if not self.expect_controller:
+            self._valve = None
+            return (demand_pressure,) * self.model.n_axles
+        command = self._latest_command(step)
+        if command is not None:
+            answers_t = _ns(command.answers_stamp) * 1e-9
+            self.supervisor.accept(command.pressure, answers_t, demand_pressure)
+        self._valve = self.supervisor.valve(t, demand_pressure)
+        for event in self._valve.events:  # one per burst or transition, so logged once
+            self.get_logger().warning(f"supervision: {event.detail} (kind {event.kind})")
+        return self._valve.pressure
+
+    def _latest_command(self, step: int) -> BrakeCommand | None:
+        newest = [k for k in self._commands if k <= step]
+        if not newest:
+            return None
+        command = self._commands[max(newest)]
+        for k in newest:
+            del self._commands[k]
+        return command
+
+    def demand_for(self, step: int) -> float:
+        """The demand answering step (or the newest older one), in Pa."""
+        newest = [k for k in self._demands if k <= step]
+        if newest:
+            self._demand_pressure = float(self._demands[max(newest)].pressure)
+            for k in newest:
+                del self._demands[k]
+        return self._demand_pressure
+
+    # ---------------------------------------------------------------- run
+
+    def wait_for_graph(self, executor: SingleThreadedExecutor) -> bool:
+        """Wait until driver, controller and recorder are connected; False on timeout."""
+        deadline = time.monotonic() + self.start_timeout
+        while time.monotonic() < deadline:
+            if self._graph_ready():
+                settle = time.monotonic() + self.settle_time
+                while time.monotonic() < settle:
+                    executor.spin_once(timeout_sec=0.01)
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        return False
+
+    def _graph_ready(self) -> bool:
+        pubs = self._pubs
+        if (
+            self.count_publishers(topics.DEMAND) < 1
+            or pubs[topics.TRUTH].get_subscription_count() < 1
+        ):
+            return False
+        if self.expect_controller and self.count_publishers(topics.COMMAND) < 1:
+            return False
+        if self.expect_controller and pubs[topics.BRAKE_STATUS].get_subscription_count() < 1:
+            return False
+        return not self.expect_recorder or all(
+            pub.get_subscription_count() >= 1 for pub in pubs.values()
+        )
+
+    def end_reason(self, out: PlantOutput) -> tuple[int, str] | None:
+        end = self.scenario.end
+        if out.stopped:
+            return SimStatus.END_STOPPED, f"at rest at t = {out.t:.3f} s, s = {out.truth.s:.3f} m"
+        if end.stop_speed > 0.0 and out.truth.v <= end.stop_speed:
+            return SimStatus.END_STOPPED, f"v <= {end.stop_speed} m/s at t = {out.t:.3f} s"
+        if out.t >= end.t_max - 1e-12:
+            return SimStatus.END_TIME_LIMIT, f"t_max = {end.t_max} s reached"
+        if end.distance is not None and out.truth.s >= end.distance:
+            return SimStatus.END_DISTANCE, f"distance {end.distance} m reached"
+        return None
+
+    def wait_for_answer(self, executor: SingleThreadedExecutor, step: int) -> bool:
+        """Lock-step: spin until step is answered; False if it was not (timeout, peer gone)."""
+        deadline = time.monotonic() + (0.0 if self._missed else self.answer_timeout)
+        while not self.answered(step):
+            if self._peer_gone() or time.monotonic() >= deadline:
+                executor.spin_once(timeout_sec=0.0)
+                break
+            executor.spin_once(timeout_sec=0.01)
+        answered = self.answered(step)
+        if answered == self._missed:
+            state = "answered again" if answered else "not answered"
+            self.get_logger().warning(f"step {step}: {state}")
+        self._missed = not answered
+        return answered
+
+    def _peer_gone(self) -> bool:
+        gone_controller = self.expect_controller and self.count_publishers(topics.COMMAND) == 0
+        return gone_controller or self.count_publishers(topics.DEMAND) == 0
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        self.get_logger().info("waiting for the graph to connect")
+        if not self.wait_for_graph(executor):
+            self.fail(f"graph did not connect within {self.start_timeout} s")
+            return
+        self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.mode)
+        self.get_logger().info(f"running {self.scenario.name!r} in {self.mode} mode")
+        out = self.model.observe()
+        period = self.scenario.dt
+        next_tick = time.monotonic()
+        next_progress = 0.0
+        while True:
+            self.publish_outputs(out, self._demand_pressure)
+            if out.t >= next_progress - 1e-12:
+                self.progress(out)
+                next_progress += self.progress_period or math.inf
+            end = self.end_reason(out)
+            if self.mode == "lockstep":
+                missed = not self.wait_for_answer(executor, out.k)
+            else:
+                next_tick += period
+                missed = self.spin_until(executor, next_tick, out.k)
+            self.publish_timing(out.k, missed)
+            demand = self.demand_for(out.k)
+            if end is not None:
+                break
+            valve = self.valve_for(out.k, out.t, demand)
+            out = self.model.step(valve)
+        self.progress(out)
+        self.publish_status(out.k, SimStatus.PHASE_FINISHED, end[0], end[1])
+        self.get_logger().info(f"run over: {end[1]}; published {self._published}")
+
+    def spin_until(self, executor: SingleThreadedExecutor, tick: float, step: int) -> bool:
+        """Real time: process callbacks until the wall tick; True if step's command was late."""
+        while (remaining := tick - time.monotonic()) > 0.0:
+            executor.spin_once(timeout_sec=remaining)
+        executor.spin_once(timeout_sec=0.0)
+        return self.expect_controller and step not in self._commands
+
+    def progress(self, out: PlantOutput) -> None:
+        truth = out.truth
+        slip = max((*truth.creepage_resultant_left, *truth.creepage_resultant_right), default=0.0)
+        print(
+            f"progress: t={out.t:7.2f} s  v={truth.v:6.2f} m/s ({truth.v * 3.6:5.1f} km/h)  "
+            f"slip={slip:5.3f}  s={truth.s:7.1f} m",
+            flush=True,
+        )
+
+    def fail(self, detail: str) -> None:
+        self.get_logger().error(detail)
+        self.publish_status(self.model.k, SimStatus.PHASE_FINISHED, SimStatus.END_FAULT, detail)
+        self.exit_code = 1
+
+
+def truth_message(out: PlantOutput, stamp: Any) -> TruthState:
+    truth = out.truth
+    msg = TruthState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "track"
+    msg.step = truth.step
+    for name in _TRUTH_SCALARS:
+        setattr(msg, name, float(getattr(truth, name)))
+    for name in _TRUTH_ARRAYS:
+        setattr(msg, name, array("d", getattr(truth, name)))
+    return msg
+
+
+def sensors_message(out: PlantOutput, stamp: Any) -> AxleSpeed:
+    sample = out.sensors
+    msg = AxleSpeed()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "track"
+    msg.axle_speed = array("d", sample.axle_speed)
+    msg.valid = [bool(v) for v in sample.valid]
+    msg.has_ground_speed = bool(sample.has_ground_speed)
+    msg.ground_speed = float(sample.ground_speed)
+    msg.has_accelerometer = bool(sample.has_accelerometer)
+    msg.acceleration = float(sample.acceleration)
+    return msg
+
+
+def event_message(event: Any) -> SupervisionEvent:
+    msg = SupervisionEvent()
+    msg.kind = event.kind
+    msg.axle = event.axle
+    msg.value = float(event.value)
+    msg.detail = event.detail
+    return msg
+
+
+def _ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _stamp(t_ns: int) -> Time:
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """`ros2 run rail_abs_sim plant --ros-args -p scenario:=<file>`."""
+    with ros_session(sys.argv if args is None else args):
+        try:
+            node = PlantNode()
+        except (ValueError, OSError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            node.run(executor)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            node.get_logger().info("interrupted")
+        finally:
+            executor.remove_node(node)
+            node.destroy_node()
+        return node.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

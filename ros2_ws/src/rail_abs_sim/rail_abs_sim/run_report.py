@@ -1,0 +1,46 @@
+"""The run folder's report: the summary table, summary.json and the plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from rail_abs_sim.analysis.cli import format_value
+from rail_abs_sim.analysis.metrics import MetricParams, MetricsReport, compute_metrics
+from rail_abs_sim.analysis.plots import plot_runs
+from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.scenario import Scenario
+
+SUMMARY_METRICS = (
+    "stopping_distance",
+    "stopping_time",
+    "max_slip",
+    "wheel_lock_events",
+    "supervision_events",
+    "messages_lost",
+    "end_reason",
+)
+
+
+def write_run_report(run_dir: Path, scenario: Scenario) -> str:
+    """Read run_dir/bag; write summary.md, summary.json, speed_slip.png (the Figure-6-style plot:
+    train and wheel speed, slip and threshold against time) and brake.png; return the table."""
+
+    bag = read_bag(run_dir / "bag")
+    threshold = float(scenario.controller_params.get("threshold", 0.18))
+    report = compute_metrics(bag, MetricParams(slip_threshold=threshold))
+    table = summary_table(report, scenario.name)
+    (run_dir / "summary.md").write_text(table + "\n")
+    (run_dir / "summary.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
+    plot_runs([bag], [scenario.name], run_dir, threshold=threshold, prefix="")
+    return table
+
+
+def summary_table(report: MetricsReport, name: str) -> str:
+    """A Markdown table of the headline metrics."""
+    lines = [f"## Run summary: {name}", "", "| metric | value | unit |", "|---|---|---|"]
+    for metric_name in SUMMARY_METRICS:
+        metric = report[metric_name]
+        note = f" ({metric.reason})" if metric.reason else ""
+        lines.append(f"| {metric.name} | {format_value(metric.value)}{note} | {metric.unit} |")
+    return "\n".join(lines)

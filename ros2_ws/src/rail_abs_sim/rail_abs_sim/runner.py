@@ -1,0 +1,361 @@
+"""Run one scenario through the node graph: each node its own process, in an isolated domain.
+
+    run_scenario SCENARIO.yaml [--out RUN_DIR] [--mode lockstep|realtime] [--domain-id N]
+
+The runner validates the scenario before starting anything, starts the recorder, the controller
+(unless the scenario has none), the driver and the plant, shows progress, and stops everything
+when the plant reports the end. It then verifies the bag and writes the run folder:
+`bag/` (rosbag2/MCAP), `summary.md`, `summary.json`, `speed_slip.png` (Figure-6-style),
+`brake.png`, and `logs/` with every node's output. If a node dies, the runner names it, stops
+the rest (the recorder closes the bag) and exits non-zero. A dead controller is the case the
+plant's supervision exists for, so the run goes on to the end on the driver's demand, and the
+runner still exits non-zero.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.scenario import Scenario, load_scenario
+from rail_abs_sim.run_report import write_run_report
+
+EXIT_OK = 0
+EXIT_NODE_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_CONTROLLER_DIED = 3
+EXIT_INTERRUPTED = 130
+STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
+PROGRESS_PREFIX = "progress:"
+
+
+class RunnerError(RuntimeError):
+    """The graph could not be started or run."""
+
+
+@dataclass
+class NodeProcess:
+    """One node of the graph as a child process."""
+
+    name: str
+    argv: list[str]
+    log: Path
+    critical: bool = True  # a death stops the run (False: the controller, which supervision covers)
+    process: subprocess.Popen[str] | None = None
+    stopped_by_runner: bool = False
+
+    def start(self, env: dict[str, str], on_line: Any = None) -> None:
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        log = self.log.open("w")
+        self.process = subprocess.Popen(
+            self.argv,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        threading.Thread(
+            target=_pump, args=(self.process.stdout, log, on_line), daemon=True
+        ).start()
+
+    @property
+    def returncode(self) -> int | None:
+        assert self.process is not None
+        return self.process.poll()
+
+    def interrupt(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.stopped_by_runner = True
+            self.process.send_signal(signal.SIGINT)
+
+    def wait(self, timeout: float) -> int:
+        assert self.process is not None
+        try:
+            return self.process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            return self.process.wait()
+
+
+def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:
+    with log:
+        for line in stream:
+            log.write(line)
+            log.flush()
+            if on_line is not None:
+                on_line(line)
+
+
+def executable(package: str, name: str) -> str:
+    """Where ros2 run finds a node: <prefix>/lib/<package>/<name>."""
+    try:
+        path = Path(get_package_prefix(package)) / "lib" / package / name
+    except PackageNotFoundError as exc:
+        msg = f"package {package} is not installed; source env.sh first"
+        raise RunnerError(msg) from exc
+    if not path.exists():
+        msg = f"executable {path} not found; build the workspace (scripts/setup.sh)"
+        raise RunnerError(msg)
+    return str(path)
+
+
+@dataclass
+class Graph:
+    """The node processes of one run."""
+
+    nodes: list[NodeProcess]
+    env: dict[str, str]
+    progress: Any = None
+    interrupted: int = 0
+    dead: list[str] = field(default_factory=list)
+
+    def start(self) -> None:
+        for node in self.nodes:
+            on_line = self.progress if node.name == "plant" else None
+            node.start(self.env, on_line)
+
+    def node(self, name: str) -> NodeProcess:
+        return next(n for n in self.nodes if n.name == name)
+
+    def run_until_plant_ends(self, poll: float = 0.05) -> None:
+        plant = self.node("plant")
+        while plant.returncode is None and not self.interrupted:
+            for node in self.nodes:
+                if node is plant or node.returncode is None or node.name in self.dead:
+                    continue
+                self.dead.append(node.name)
+                if node.critical:
+                    return
+            time.sleep(poll)
+
+    def stop(self, names: Sequence[str] | None = None) -> dict[str, int]:
+        chosen = [n for n in self.nodes if names is None or n.name in names]
+        for node in chosen:
+            node.interrupt()
+        return {node.name: node.wait(STOP_TIMEOUT) for node in chosen}
+
+
+def node_processes(
+    scenario: Scenario, scenario_path: Path, run_dir: Path, mode: str, dt: float = 0.0
+) -> list[NodeProcess]:
+    """The graph for a scenario, with one params file per node under run_dir/params."""
+    params_dir = run_dir / "params"
+    params_dir.mkdir(parents=True)
+    logs = run_dir / "logs"
+    has_controller = scenario.controller is not None
+    specs: list[tuple[str, str, str, dict[str, Any], bool]] = [
+        (
+            "recorder",
+            "rail_abs_sim",
+            "recorder",
+            {"bag": str(run_dir / "bag"), "lockstep": mode == "lockstep" and has_controller},
+            True,
+        ),
+    ]
+    if has_controller:
+        specs.append(
+            (
+                "controller",
+                "rail_abs_controller",
+                "controller_host",
+                controller_parameters(scenario),
+                False,
+            )
+        )
+    specs += [
+        ("driver", "rail_abs_sim", "driver", {"scenario": str(scenario_path)}, True),
+        (
+            "plant",
+            "rail_abs_sim",
+            "plant",
+            {
+                "scenario": str(scenario_path),
+                "mode": mode,
+                "expect_controller": has_controller,
+                "expect_recorder": True,
+                "dt": dt,
+            },
+            True,
+        ),
+    ]
+    nodes = []
+    for name, package, exe, params, critical in specs:
+        node_name = "controller_host" if exe == "controller_host" else exe
+        params_file = params_dir / f"{name}.yaml"
+        params_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}))
+        argv = [executable(package, exe), "--ros-args", "--params-file", str(params_file)]
+        nodes.append(NodeProcess(name, argv, logs / f"{name}.log", critical))
+    return nodes
+
+
+def controller_parameters(scenario: Scenario) -> dict[str, Any]:
+    """Controller host parameters from the scenario's controller section."""
+    assert scenario.controller is not None
+    params: dict[str, Any] = {"plugin": scenario.controller}
+    params.update({key: float(value) for key, value in scenario.controller_params.items()})
+    params["wheel_radius"] = float(scenario.params.r0)
+    return params
+
+
+def isolated_env(domain_id: int | None) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 1 + os.getpid() % 100)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class Progress:
+    """Shows the plant's progress lines on one terminal line (or one line each, if not a tty)."""
+
+    def __init__(self, stream: IO[str], quiet: bool) -> None:
+        self.stream = stream
+        self.quiet = quiet
+        self.last = ""
+
+    def __call__(self, line: str) -> None:
+        if not line.startswith(PROGRESS_PREFIX):
+            return
+        self.last = line[len(PROGRESS_PREFIX) :].strip()
+        if self.quiet:
+            return
+        if self.stream.isatty():
+            self.stream.write(f"\r{self.last}   ")
+        else:
+            self.stream.write(self.last + "\n")
+        self.stream.flush()
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="run_scenario", description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario", type=Path, help="scenario YAML file")
+    parser.add_argument(
+        "--out", type=Path, help="run folder to create (default runs/<name>-<time>)"
+    )
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--dt", type=float, default=0.0, help="control period override (s)")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the graph (0-101)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser.parse_args(argv)
+
+
+def default_run_dir(scenario: Scenario) -> Path:
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{scenario.name}-{stamp}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except (ScenarioError, OSError) as exc:
+        print(f"run_scenario: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
+        print(
+            f"run_scenario: error: --domain-id = {args.domain_id} is outside [0, 101]",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    run_dir = args.out or default_run_dir(scenario)
+    if run_dir.exists():
+        print(
+            f"run_scenario: error: run folder {run_dir} exists; choose another --out",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    try:
+        return run(scenario, args.scenario.resolve(), run_dir, args)
+    except RunnerError as exc:
+        print(f"run_scenario: error: {exc}", file=sys.stderr)
+        return EXIT_NODE_FAILED
+
+
+def run(scenario: Scenario, scenario_path: Path, run_dir: Path, args: argparse.Namespace) -> int:
+    run_dir.mkdir(parents=True)
+    graph = Graph(
+        node_processes(scenario, scenario_path, run_dir, args.mode, args.dt),
+        isolated_env(args.domain_id),
+        Progress(sys.stderr, args.quiet),
+    )
+
+    def on_signal(signum: int, _frame: object) -> None:
+        graph.interrupted = signum
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        graph.start()
+        (run_dir / "pids.json").write_text(
+            json.dumps({n.name: n.process.pid for n in graph.nodes if n.process is not None})
+        )
+        graph.run_until_plant_ends()
+        return finish(graph, run_dir, scenario)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
+    """Stop the graph in order, verify the bag, write the summary; the run's exit status."""
+    if graph.interrupted:
+        codes = graph.stop()
+        print(
+            f"\nrun_scenario: interrupted by signal {graph.interrupted}; stopped {codes}; "
+            f"bag kept at {run_dir / 'bag'}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    failed_critical = [n for n in graph.dead if graph.node(n).critical]
+    if failed_critical:
+        codes = {name: graph.node(name).returncode for name in graph.dead}
+        graph.stop()
+        print(
+            f"\nrun_scenario: node(s) died: {codes}; see {run_dir / 'logs'}; "
+            f"bag kept at {run_dir / 'bag'}",
+            file=sys.stderr,
+        )
+        return EXIT_NODE_FAILED
+    plant_rc = graph.node("plant").wait(STOP_TIMEOUT)
+    recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT * 3)
+    others = graph.stop([n.name for n in graph.nodes if n.name not in ("plant", "recorder")])
+    codes = {"plant": plant_rc, "recorder": recorder_rc, **others}
+    print("", file=sys.stderr)
+    if (
+        plant_rc != 0
+        or recorder_rc != 0
+        or any(rc != 0 for name, rc in others.items() if name not in graph.dead)
+    ):
+        print(f"run_scenario: node exit codes {codes}; see {run_dir / 'logs'}", file=sys.stderr)
+        return EXIT_NODE_FAILED
+    summary = write_run_report(run_dir, scenario)
+    print(summary, file=sys.stdout)
+    for label, name in (("bag", "bag"), ("plot", "speed_slip.png"), ("summary", "summary.md")):
+        print(f"{label}: {run_dir / name}")
+    if graph.dead:
+        print(
+            f"run_scenario: controller died mid-run (exit {codes.get('controller')}); the plant "
+            "fell back to the driver's demand",
+            file=sys.stderr,
+        )
+        return EXIT_CONTROLLER_DIED
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
