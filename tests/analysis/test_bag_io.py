@@ -108,6 +108,12 @@ def _message(msgtype: str, k: int) -> Any:
             hysteresis=0.02,
             active=k % 2 == 0,
         ),
+        "rail_abs_msgs/msg/ControlTiming": lambda: T[msgtype](
+            header=_header(k),
+            step=k,
+            latency=float("nan") if k == 1 else 0.001 * k,
+            deadline_miss=k % 2 == 0,
+        ),
         "rail_abs_msgs/msg/SimStatus": lambda: T[msgtype](
             header=_header(k),
             phase=1,
@@ -156,7 +162,9 @@ def test_round_trip_keeps_every_field(tmp_path: Path, msgtype: str) -> None:
             elif isinstance(want, str | list):
                 assert list(got) == list(want) if isinstance(want, list) else got == want
             else:
-                np.testing.assert_array_equal(got, want, err_msg=f"{msgtype}.{key}[{k}]")
+                np.testing.assert_array_equal(
+                    got, want, err_msg=f"{msgtype}.{key}[{k}]", strict=False
+                )
 
 
 def test_time_fields_have_exact_nanoseconds(tmp_path: Path) -> None:

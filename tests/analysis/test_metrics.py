@@ -20,7 +20,7 @@ from rail_abs_sim.analysis.metrics import (
     MetricsReport,
     compute_metrics,
 )
-from rail_abs_sim.analysis.synthetic import FULL_PRESSURE, TOPICS, SyntheticRun
+from rail_abs_sim.analysis.synthetic import FULL_PRESSURE, TIMING, TOPICS, SyntheticRun
 from rail_abs_sim.bag import read_bag
 
 KINEMATIC = (TRUTH, DEMAND)  # enough topics for the stopping metrics: keeps the bags small
@@ -221,3 +221,13 @@ def test_report_is_json_ready(short_bag: Path) -> None:
     document = json.loads(json.dumps(compute_metrics(read_bag(short_bag)).to_dict()))
     assert document["metrics"]["stopping_distance"]["unit"] == "m"
     assert document["params"]["slip_threshold"] == 0.18
+
+
+@pytest.mark.skipif(TIMING not in TOPICS, reason="message set without ControlTiming")
+@pytest.mark.parametrize(("wall_latency", "misses"), [(0.002, 0), (0.02, SHORT.steps)])
+def test_wall_clock_timing(synthetic_bag: BagFactory, wall_latency: float, misses: int) -> None:
+    run = replace(SHORT, wall_latency=wall_latency, topics=(TRUTH, TIMING))
+    report = compute_metrics(read_bag(synthetic_bag(run)))
+    assert report.value("wall_latency_p50") == pytest.approx(wall_latency)
+    assert report.value("wall_latency_p99") == pytest.approx(wall_latency)
+    assert report.value("wall_deadline_misses") == misses

@@ -27,6 +27,7 @@ COMMAND = "/rail/brake/command"
 BRAKE = "/rail/brake/status"
 ABS = "/rail/abs/status"
 SIM = "/rail/sim/status"
+TIMING = "/rail/sim/timing"
 GRAVITY = 9.80665  # m/s^2
 ATMOSPHERE = 101_325.0  # Pa
 MODE_VENT = 2
@@ -676,6 +677,42 @@ def control_metrics(c: _Context) -> list[Metric]:
         _metric("deadline", "s", "deadline: parameter, else the median state period", deadline),
         _metric("deadline_misses", "count", "commands with latency > deadline", misses),
         _metric("unanswered_steps", "count", "TruthState steps no command answers", unanswered),
+        *wall_timing_metrics(c),
+    ]
+
+
+def wall_timing_metrics(c: _Context) -> list[Metric]:
+    """From the plant's ControlTiming (real-time mode): latency on the wall clock."""
+
+    def wall_latency() -> np.ndarray:
+        latency = np.asarray(c.topic(TIMING)["latency"], dtype=float)
+        answered = latency[np.isfinite(latency)]
+        if answered.size == 0:
+            raise MissingInputError(f"no finite latency in {TIMING}")
+        return answered
+
+    def wall_misses() -> int:
+        return int(np.sum(np.asarray(c.topic(TIMING)["deadline_miss"], dtype=bool)))
+
+    return [
+        _metric(
+            "wall_latency_p50",
+            "s",
+            "median ControlTiming.latency (wall clock, NaN = no answer excluded)",
+            lambda: np.percentile(wall_latency(), 50),
+        ),
+        _metric(
+            "wall_latency_p99",
+            "s",
+            "99th percentile of ControlTiming.latency",
+            lambda: np.percentile(wall_latency(), 99),
+        ),
+        _metric(
+            "wall_latency_max", "s", "max of ControlTiming.latency", lambda: wall_latency().max()
+        ),
+        _metric(
+            "wall_deadline_misses", "count", "states with ControlTiming.deadline_miss", wall_misses
+        ),
     ]
 
 

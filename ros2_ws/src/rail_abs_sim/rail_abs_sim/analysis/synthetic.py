@@ -29,6 +29,9 @@ TOPICS: dict[str, str] = {
     "/rail/abs/status": "rail_abs_msgs/msg/AbsStatus",
     "/rail/sim/status": "rail_abs_msgs/msg/SimStatus",
 }
+TIMING = "/rail/sim/timing"
+if "rail_abs_msgs/msg/ControlTiming" in typestore().fielddefs:  # newer message set
+    TOPICS[TIMING] = "rail_abs_msgs/msg/ControlTiming"
 TRUTH = "/rail/truth/state"
 FULL_PRESSURE = 380_000.0  # Pa
 
@@ -53,6 +56,7 @@ class SyntheticRun:
     lateral_amplitude: float = 0.004  # m, y = amplitude * sin(0.5 t)
     threshold: float = 0.18  # the synthetic controller's slip threshold
     latency_ns: int = 0  # command stamp - answered stamp
+    wall_latency: float = 0.002  # ControlTiming.latency (s); a miss when above 1 / rate
     events: tuple[tuple[float, int, int, float], ...] = ()  # (time, kind, axle, value)
     topics: tuple[str, ...] = tuple(TOPICS)
     dropped_truth_steps: tuple[int, ...] = ()  # published (counted in SimStatus) but not written
@@ -95,8 +99,9 @@ def write_synthetic_bag(path: Path | str, run: SyntheticRun | None = None) -> di
         published = {topic: 0 for topic in run.topics}
         for k in range(run.steps):
             t_ns = round(k * 1e9 / run.rate)
-            for topic, build in builders.items():
+            for topic in builders:  # SimStatus counts this step's messages, itself included
                 published[topic] += 1
+            for topic, build in builders.items():
                 if topic == TRUTH and k in run.dropped_truth_steps:
                     continue
                 bag.write(topic, t_ns, build(_Step(run, k, t_ns, published)))
@@ -286,7 +291,18 @@ def _sim(step: _Step) -> Any:
     )
 
 
+def _timing(step: _Step) -> Any:
+    latency = step.run.wall_latency
+    return _types()["rail_abs_msgs/msg/ControlTiming"](
+        header=_header(step.t_ns),
+        step=step.k,
+        latency=latency,
+        deadline_miss=latency > 1 / step.run.rate,
+    )
+
+
 PLANT_TOPICS = (
+    TIMING,
     "/clock",
     "/rail/truth/state",
     "/rail/sensors/axle_speed",
@@ -302,4 +318,5 @@ BUILDERS: dict[str, Callable[[_Step], Any]] = {
     "/rail/brake/status": _brake,
     "/rail/abs/status": _abs,
     "/rail/sim/status": _sim,
+    TIMING: _timing,
 }
