@@ -62,7 +62,7 @@ class RunResult:
     creepage_y: np.ndarray  # per axle (-)
     slip_resultant: np.ndarray  # per axle, the larger wheel (-)
     pressure: np.ndarray  # cylinder pressure per axle (Pa)
-    command: np.ndarray  # valve command per axle after the hook (Pa)
+    command: np.ndarray  # valve command answering state k, after the hook (Pa)
     torque: np.ndarray  # brake torque per axle (N m)
     demand_pressure: np.ndarray  # (Pa)
     y: np.ndarray  # lateral displacement per axle (m)
@@ -131,9 +131,8 @@ def run(
     t_start_brake = math.nan
     s_start_brake = math.nan
     rest_since = math.nan
-    end_reason = "time_limit"
+    end_reason = ""
     wall0 = time.perf_counter()
-    r0 = p.r0
     for _ in range(max_steps + 1):
         t, s, V = plant.t, plant.s, plant.V
         _, _, demand_p = scenario.demand_at(t, s)
@@ -147,49 +146,22 @@ def run(
             rest_since = t if math.isnan(rest_since) else rest_since
         else:
             rest_since = math.nan
-        if record:
-            rows.append(
-                (
-                    t,
-                    s,
-                    V,
-                    plant.V_dot,
-                    omega,
-                    cx,
-                    cy,
-                    cres,
-                    tuple(plant.pressure),
-                    tuple(plant.command),
-                    demand_p,
-                    tuple(plant.y),
-                    tuple(plant.psi),
-                )
-            )
-        reason = _end_reason(plant, scenario, s_start_brake)
-        if reason:
-            end_reason = reason
-            break
-        if plant.k >= max_steps:
-            break
-        if controller is None:
-            answer: tuple[float, ...] = (demand_p,) * n
+        reason = _end_reason(plant, scenario)
+        done = bool(reason) or plant.k >= max_steps
+        if done:
+            valve_cmd: tuple[float, ...] = tuple(plant.command)
+        elif controller is None:
+            valve_cmd = tuple(hook(t, (demand_p,) * n, demand_p))
         else:
-            inp = ControllerInput(
-                t=t,
-                step=plant.k,
-                v=V,
-                acceleration=plant.V_dot,
-                demand_pressure=demand_p,
-                wheel_radius=r0,
-                omega=tuple(omega),
-                axle_speed_measured=plant.sensor_sample.axle_speed,
-                creepage_x=cx,
-                creepage_y=cy,
-                slip_resultant=cres,
-                pressure=tuple(plant.pressure),
-            )
-            answer = tuple(controller.step(inp).pressure)
-        plant.advance(hook(t, answer, demand_p))
+            answer = controller.step(controller_input(plant, demand_p, (cx, cy, cres))).pressure
+            valve_cmd = tuple(hook(t, tuple(answer), demand_p))
+        if record:
+            rows.append((t, s, V, plant.V_dot, omega, cx, cy, cres, tuple(plant.pressure),
+                         valve_cmd, demand_p, tuple(plant.y), tuple(plant.psi)))  # fmt: skip
+        if done:
+            end_reason = reason or "time_limit"
+            break
+        plant.advance(valve_cmd)
     wall = time.perf_counter() - wall0
     return _result(
         scenario,
@@ -202,6 +174,29 @@ def run(
         rest_since,
         end_reason,
         wall,
+    )
+
+
+def controller_input(
+    plant: Plant,
+    demand_pressure: float,
+    creep: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None,
+) -> ControllerInput:
+    """The ControllerInput of the plant's present state k (creepages: the larger wheel)."""
+    cx, cy, cres = creep or _axle_creepages(plant)
+    return ControllerInput(
+        t=plant.t,
+        step=plant.k,
+        v=plant.V,
+        acceleration=plant.V_dot,
+        demand_pressure=demand_pressure,
+        wheel_radius=plant.params.r0,
+        omega=tuple(plant.axle_omega()),
+        axle_speed_measured=plant.sensor_sample.axle_speed,
+        creepage_x=cx,
+        creepage_y=cy,
+        slip_resultant=cres,
+        pressure=tuple(plant.pressure),
     )
 
 
@@ -218,7 +213,7 @@ def _axle_creepages(plant: Plant) -> tuple[tuple[float, ...], tuple[float, ...],
     return tuple(cx), tuple(cy), tuple(cres)
 
 
-def _end_reason(plant: Plant, scenario: Scenario, s_start: float) -> str:
+def _end_reason(plant: Plant, scenario: Scenario) -> str:
     end = scenario.end
     if plant.stopped:
         return "stopped"
@@ -226,7 +221,6 @@ def _end_reason(plant: Plant, scenario: Scenario, s_start: float) -> str:
         return "stop_speed"
     if end.distance is not None and plant.s - scenario.s0 >= end.distance:
         return "distance"
-    del s_start
     return ""
 
 

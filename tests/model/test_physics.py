@@ -1,0 +1,194 @@
+"""Tier 1: model pieces against closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rail_abs_sim.model import brake, contact, creepage, lateral, normal
+from rail_abs_sim.model.adhesion import CONDITIONS, AdhesionMap, Patch
+from rail_abs_sim.model.params import VehicleParams, preset
+from rail_abs_sim.model.track import Segment, Track, cant_from_mm
+
+P = preset("paper")
+KAPPA = -1.0 / 300.0
+
+
+def test_pure_rolling_offset_is_20_1_mm_toward_the_outer_rail():
+    y = creepage.pure_rolling_offset(P.r0, P.a, P.conicity, KAPPA)
+    assert y == pytest.approx(0.7175 * 0.42 / (0.05 * 300.0))
+    assert y == pytest.approx(0.0201, abs=5e-5)
+    assert y > 0.0  # right-hand curve: the outer rail is the left one, y points left
+
+
+@pytest.mark.parametrize("kappa", [-1 / 300, 1 / 300, -1 / 1000, 1 / 150])
+def test_pure_rolling_line_has_no_longitudinal_creepage(kappa):
+    V = 20.0
+    y = creepage.pure_rolling_offset(P.r0, P.a, P.conicity, kappa)
+    slip = creepage.slip_velocities(V, kappa, y, 0.0, 0.0, 0.0, V / P.r0, V / P.r0, P.r0, P.a,
+                                    P.conicity, P.delta0)
+    c = creepage.creepages(slip, V)
+    assert c.x_left == pytest.approx(0.0, abs=1e-12)
+    assert c.x_right == pytest.approx(0.0, abs=1e-12)
+    assert c.spin_left == pytest.approx(-math.sin(P.delta0) / P.r0 + math.cos(P.delta0) * kappa)
+
+
+@pytest.mark.parametrize("V", [1.0, 10.0, 30.0])
+def test_locked_wheel_has_creepage_one_on_straight_track(V):
+    slip = creepage.slip_velocities(V, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, P.r0, P.a, P.conicity,
+                                    P.delta0)
+    c = creepage.creepages(slip, V)
+    assert c.x_left == pytest.approx(1.0) and c.x_right == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("gx,gy,gsp", [(0.01, 0.0, 0.0), (0.0, 0.002, 0.0), (0.0, 0.0, 0.1),
+                                       (-0.003, 0.001, -0.05)])
+def test_kalker_forces_oppose_the_creepage(gx, gy, gsp):
+    fx, fy, mz = contact.kalker_linear(gx, gy, gsp, P.f11, P.f22, P.f23, P.f33)
+    assert fx == pytest.approx(-P.f11 * gx)
+    assert fy == pytest.approx(-P.f22 * gy - P.f23 * gsp)
+    assert mz == pytest.approx(P.f23 * gy - P.f33 * gsp)
+    # dissipation is non-negative: the coefficient matrix is positive definite
+    assert -(fx * gx + fy * gy + mz * gsp) >= 0.0
+
+
+@pytest.mark.parametrize("u", [0.0, 0.5, 1.0, 2.0, 2.999, 3.0, 3.001, 10.0, 1e4])
+def test_she_saturation_never_exceeds_mu_n_and_is_continuous(u):
+    mu_n = 1000.0
+    f_sat = contact.she_factor(u * mu_n, mu_n) * u * mu_n
+    expected = mu_n * (u - u * u / 3 + u**3 / 27) if u <= 3 else mu_n
+    assert f_sat == pytest.approx(expected, abs=1e-9)
+    assert f_sat <= mu_n + 1e-9
+
+
+@pytest.mark.parametrize("name", ["dry", "wet", "low"])
+def test_polach_small_creep_slope_and_bound(name):
+    cond = CONDITIONS[name]
+    mu_n = 2000.0
+    assert contact.polach_factor(1e-6, mu_n, cond.kA, cond.kS) == pytest.approx(
+        0.5 * (cond.kA + cond.kS), rel=1e-6)
+    for f_lin in np.geomspace(1.0, 1e9, 40):
+        assert contact.polach_force(f_lin, mu_n, cond.kA, cond.kS) <= mu_n * (1 + 1e-12)
+    # at very large creep Polach tends to mu N (2/pi) atan(kS eps) -> mu N
+    assert contact.polach_force(1e12, mu_n, cond.kA, cond.kS) == pytest.approx(mu_n, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["dry", "wet", "low", "paper"])
+def test_falling_friction_limits(name):
+    cond = CONDITIONS[name]
+    assert cond.mu(0.0) == pytest.approx(cond.mu0)
+    assert cond.mu(1e3) == pytest.approx(cond.A * cond.mu0, rel=1e-6)
+    assert cond.mu(5.0) < cond.mu(1.0) or cond.B == 0.0
+
+
+def test_projection_small_yaw():
+    fx_track, fy_track = contact.project_to_track(100.0, 50.0, 0.01, 0.0)
+    assert fx_track == pytest.approx(100.0 - 0.5)
+    assert fy_track == pytest.approx(1.0 + 50.0)
+
+
+@pytest.mark.parametrize(
+    ("kappa", "cant"), [(0.0, 0.0), (1 / 300, 0.0), (-1 / 300, 0.1), (1 / 500, 0.05)]
+)
+def test_normal_forces_sum_to_the_axle_load_and_load_the_outer_wheel(kappa, cant):
+    V = 20.0
+    n_l, n_r = normal.normal_forces(P.axle_load, P.axle_mass, P.cg_height, P.a, V, kappa, cant,
+                                    P.g, 0.0, 0.0, 0.0)
+    assert n_l + n_r == pytest.approx(P.axle_load)
+    u = normal.unbalanced_lateral_accel(V, kappa, cant, P.g)
+    assert n_l - n_r == pytest.approx(P.axle_mass * u * P.cg_height / P.a)
+    if kappa > 0 and u < 0:  # left curve, cant deficiency: right (outer) wheel loaded
+        assert n_r > n_l
+
+
+def test_cant_balance_gives_equal_loads():
+    V = 17.0
+    cant = V * V / 300.0 / P.g
+    n_l, n_r = normal.normal_forces(P.axle_load, P.axle_mass, P.cg_height, P.a, V, -1 / 300,
+                                    cant, P.g, 0.0, 0.0, 0.0)
+    assert n_l == pytest.approx(n_r)
+
+
+def test_brake_torque_eq_24():
+    assert brake.brake_torque(4.0e5, P) == pytest.approx(4.0e5 * 0.03 * 0.35 * 2 * 0.25)
+
+
+@pytest.mark.parametrize("command,tau", [(4e5, "tau_fill"), (0.0, "tau_vent")])
+def test_actuator_first_order_lag_is_exact_without_rate_limit(command, tau):
+    p = P.replace(rate_fill=math.inf, rate_vent=math.inf)
+    p0 = 0.0 if command > 0 else 4e5
+    pressure, h = p0, 1e-3
+    for _ in range(200):
+        pressure = brake.actuator_step(pressure, command, h, p)
+    expected = command + (p0 - command) * math.exp(-0.2 / getattr(p, tau))
+    assert pressure == pytest.approx(expected, rel=1e-9)
+
+
+def test_actuator_rate_limit_bounds_and_fill_slower_than_vent():
+    p = P.replace(rate_fill=1e5, tau_fill=1e-3, tau_vent=1e-3)
+    pressure = 0.0
+    for _ in range(100):
+        pressure = brake.actuator_step(pressure, 1e7, 1e-3, p)
+    assert pressure == pytest.approx(1e4)  # 0.1 s at 1e5 Pa/s
+    assert brake.actuator_step(p.p_max, 1e9, 1.0, p) == p.p_max
+    assert brake.actuator_step(0.0, -5.0, 1.0, p) == 0.0
+    assert P.tau_fill > P.tau_vent
+
+
+def test_dead_time_delays_by_whole_periods():
+    line = brake.DeadTime(0.02, 0.001, (0.0,))
+    assert line.steps == 20
+    out = [line.push((float(k),))[0] for k in range(25)]
+    assert out[:20] == [0.0] * 20 and out[20:] == [0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+def test_track_clothoid_curve_and_gradient():
+    track = Track([
+        Segment("straight", 100.0, gradient=0.01),
+        Segment("clothoid", 50.0, curvature=-1 / 300, cant=0.1),
+        Segment("curve", 200.0, curvature=-1 / 300, cant=0.1, gradient=-0.02),
+    ])
+    assert track.at(50.0)[:3] == (0.0, 0.0, 0.01)
+    kappa, cant, _, dk, dc = track.at(125.0)
+    assert kappa == pytest.approx(-0.5 / 300) and cant == pytest.approx(0.05)
+    assert dk == pytest.approx(-1 / 300 / 50) and dc == pytest.approx(0.1 / 50)
+    assert track.at(200.0)[:3] == pytest.approx((-1 / 300, 0.1, -0.02))
+    assert track.at(10.0)[0] == 0.0  # backwards look-up works
+    assert track.at(1e6)[0] == pytest.approx(-1 / 300)  # beyond the end: last segment continues
+    assert cant_from_mm(150.0) == pytest.approx(math.asin(0.15 / 1.435))
+
+
+def test_adhesion_map_precedence():
+    amap = AdhesionMap("dry", [Patch(10.0, 20.0, "wet")], [Patch(1.0, 2.0, "low")])
+    assert amap.at(0.0, 0.0).name == "dry"
+    assert amap.at(15.0, 0.0).name == "wet"
+    assert amap.at(15.0, 1.5).name == "low"
+    assert amap.at(50.0, 1.5).name == "low"
+
+
+def test_lateral_linear_reproduces_the_papers_matrix_entries():
+    V = 17.0
+    M, C, K = lateral.matrices(P, V)
+    c = math.cos(P.delta0)
+    assert M[0, 0] == 1250.0 and M[1, 1] == 688.0
+    assert C[0, 0] == pytest.approx(2 * P.f22 * c / V)
+    assert C[1, 1] == pytest.approx(2 * P.f11 * P.a**2 / V, rel=1e-3)  # + 2 f33/V, tiny
+    assert K[0, 1] == pytest.approx(-2 * P.f22 * c)
+    assert K[1, 0] == pytest.approx(2 * P.f11 * P.conicity * P.a / P.r0)
+    assert K[1, 1] == pytest.approx(P.k_psi, rel=0.02)  # + 2 f23, about 1 %
+
+
+@pytest.mark.parametrize("V", [5.0, 17.0, 30.0])
+def test_free_wheelset_oscillates_near_klingels_frequency(V):
+    free = P.replace(k_y=0.0, k_psi=0.0)
+    f_lin = lateral.hunting_frequency(free, V)
+    assert f_lin == pytest.approx(lateral.kinematic_frequency(free, V), rel=0.05)
+
+
+def test_params_defaults_are_table_1():
+    p = VehicleParams()
+    assert (p.f11, p.f22, p.f23, p.f33) == (7.44e6, 6.79e6, 13.7e3, 3120.0)
+    assert p.f_table_unassigned == 2.563e6
+    assert p.axle_load == pytest.approx(12262.5)
