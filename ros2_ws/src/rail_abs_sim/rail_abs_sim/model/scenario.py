@@ -142,7 +142,8 @@ def _mapping(data: object, where: str) -> Mapping[str, Any]:
 def _only(data: Mapping[str, Any], where: str, allowed: Sequence[str]) -> None:
     unknown = sorted(set(data) - set(allowed))
     if unknown:
-        raise ScenarioError(f"{where}.{unknown[0]}", data[unknown[0]], f"keys {sorted(allowed)}")
+        path = f"{where}.{unknown[0]}" if where else unknown[0]
+        raise ScenarioError(path, data[unknown[0]], f"keys {sorted(allowed)}")
 
 
 def _number(
@@ -308,7 +309,7 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     data = _mapping(data, "<document>")
     _only(
         data,
-        "<document>",
+        "",
         (
             "name",
             "description",

@@ -1,0 +1,151 @@
+"""The interfaces the graph builds on: output names match the messages, stepping, runner order."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rail_abs_controller.api import Controller, ControllerInput, ControllerOutput, ParamSpec
+from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
+from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel, SensorParams
+from rail_abs_sim.model.simulate import run
+
+from .conftest import SCENARIOS, make_scenario
+
+MSG = Path(__file__).resolve().parents[2] / "ros2_ws/src/rail_abs_msgs/msg"
+
+
+def _msg_fields(name: str) -> set[str]:
+    names = set()
+    for raw in (MSG / f"{name}.msg").read_text().splitlines():
+        line = raw.split("#")[0].strip()
+        match = re.match(r"^[\w/\[\]]+\s+(\w+)$", line)
+        if match and "=" not in line:
+            names.add(match.group(1))
+    return names - {"header", "answers_stamp"}
+
+
+def test_truth_fields_are_exactly_truthstate():
+    assert {f.name for f in fields(TruthSample)} == _msg_fields("TruthState")
+
+
+def test_sensor_fields_are_exactly_axlespeed():
+    assert {f.name for f in fields(AxleSpeedSample)} == _msg_fields("AxleSpeed")
+
+
+def test_brake_fields_are_part_of_brakestatus():
+    assert {f.name for f in fields(BrakeSample)} <= _msg_fields("BrakeStatus")
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_scenarios_load_and_stop(path):
+    scenario = load_scenario(path)
+    result = run(scenario)
+    assert result.end_reason == "stopped", path.name
+    assert np.all(np.isfinite(result.v)) and np.all(result.omega >= 0.0)
+
+
+def test_demand_profile_by_time_and_position():
+    scenario = make_scenario(driver={
+        "p_full_service": 3.0e5, "p_emergency": 4.5e5,
+        "steps": [{"time": 1.0, "demand": 0.5}, {"position": 100.0, "demand": 1.0,
+                                                  "emergency": True}],
+    })
+    assert scenario.demand_at(0.5, 0.0) == (0.0, False, 0.0)
+    assert scenario.demand_at(1.5, 10.0) == (0.5, False, 1.5e5)
+    assert scenario.demand_at(2.0, 150.0) == (1.0, True, 4.5e5)
+
+
+def test_plant_steps_exactly_one_period_and_reports_t_k():
+    scenario = make_scenario(control={"dt": 0.01, "max_substep": 0.001})
+    plant = Plant.from_scenario(scenario)
+    assert plant.n_sub == 10
+    first = plant.observe()
+    assert first.t == 0.0 and first.k == 0 and first.truth.v == pytest.approx(20.0)
+    out = plant.step(np.array([3.0e5]))
+    assert out.k == 1 and out.t == pytest.approx(0.01) and plant.t == out.t
+    assert out.truth.step == 1 and len(out.truth.omega_left) == 1
+    assert out.brake.pressure_command == (3.0e5,)
+    assert out.brake.torque[0] == pytest.approx(out.brake.pressure[0] * plant.params.brake_gain)
+
+
+def test_stop_is_clean_and_final():
+    plant = Plant.from_scenario(make_scenario(initial={"speed": 2.0}))
+    while not plant.stopped:
+        plant.advance((4.0e5,))
+    s_stop = plant.s
+    for _ in range(500):
+        out = plant.step((4.0e5,))
+    assert out.stopped and out.truth.v == 0.0 and out.truth.omega_left == (0.0,)
+    assert plant.s == s_stop and out.truth.creepage_x_left == (0.0,)
+
+
+def test_independent_wheels_and_two_axles_run():
+    scenario = make_scenario(overrides={"solid_axle": False, "n_axles": 2},
+                             adhesion={"condition": "paper"})
+    result = run(scenario, None)
+    assert result.end_reason == "stopped" and result.omega.shape[1] == 2
+
+
+class _Recorder(Controller):
+    NAME = "recorder"
+    PARAMETERS: dict[str, ParamSpec] = {}  # noqa: RUF012
+
+    def __init__(self, n_axles: int) -> None:
+        super().__init__(n_axles)
+        self.seen: list[ControllerInput] = []
+
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        self.seen.append(inp)
+        # answer with twice the demand: the default valve hook must clamp it
+        return ControllerOutput((2 * inp.demand_pressure,) * self.n_axles, (0,) * self.n_axles,
+                                inp.slip_resultant, True)
+
+
+def test_runner_order_and_clamp():
+    scenario = make_scenario(initial={"speed": 3.0})
+    ctl = _Recorder(1)
+    result = run(scenario, ctl)
+    steps = [inp.step for inp in ctl.seen]
+    assert steps == list(range(len(steps)))
+    assert ctl.seen[5].t == pytest.approx(5 * scenario.dt)
+    assert ctl.seen[0].wheel_radius == scenario.params.r0
+    assert np.all(result.command[:-1, 0] <= result.demand_pressure[:-1] + 1e-9)
+
+
+def test_valve_hook_is_called_with_time_command_and_demand():
+    calls = []
+
+    def hook(t, command, demand):
+        calls.append((t, command, demand))
+        return (0.0,)
+
+    result = run(make_scenario(end={"t_max": 0.05}), None, valve=hook)
+    assert len(calls) == 50 and calls[0] == (0.0, (4.0e5,), 4.0e5)
+    assert result.end_reason == "time_limit" and np.all(result.pressure == 0.0)
+
+
+def test_sensors_are_deterministic_quantised_and_drop_out():
+    params = SensorParams(noise_std=0.5, quantisation=0.25, dropout_probability=0.2, seed=7,
+                          ground_speed=True, accelerometer=True)
+    a, b = SensorModel(params, 2), SensorModel(params, 2)
+    samples_a = [a.sample([50.0, 49.0], 20.0, -1.0) for _ in range(200)]
+    samples_b = [b.sample([50.0, 49.0], 20.0, -1.0) for _ in range(200)]
+    assert samples_a == samples_b
+    values = np.array([s.axle_speed for s in samples_a])
+    assert np.allclose(values / 0.25, np.round(values / 0.25))
+    valid = np.array([s.valid for s in samples_a])
+    assert 0 < np.count_nonzero(~valid) < 200
+    assert samples_a[0].has_ground_speed and samples_a[0].ground_speed == 20.0
+
+
+def test_ideal_sensors_report_the_axle_speed():
+    plant = Plant.from_scenario(make_scenario())
+    out = plant.step((1.0e5,))
+    assert out.sensors.axle_speed == pytest.approx(out.truth.omega_left)
+    assert out.sensors.valid == (True,) and not out.sensors.has_ground_speed
