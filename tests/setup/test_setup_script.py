@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from support.ros_env import REPO
 
 SETUP = REPO / "scripts" / "setup.sh"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
@@ -10,8 +11,10 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerGuardCondition
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -42,13 +45,13 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     with ros_session(argv):
         try:
             node = make_node()
-        except (ValueError, LookupError, InvalidParameterValueException) as exc:
+        except (ValueError, LookupError, OSError, InvalidParameterValueException) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            executor.spin()
+            MessageLoop(node, executor).spin_until(lambda: bool(getattr(node, "done", False)))
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
@@ -87,3 +90,58 @@ def declare_bool(node: Node, name: str, default: bool, description: str) -> bool
     """Declare a boolean parameter with a description."""
     descriptor = ParameterDescriptor(description=description)
     return bool(node.declare_parameter(name, default, descriptor).value)
+
+
+class MessageLoop:
+    """A lean wait on a node's subscriptions that drains every ready queue in one pass.
+
+    rclpy's executors rebuild a wait set over every entity of the node (parameter services
+    included) and run one callback per wait. At hundreds of messages per simulated second that
+    overhead dominates a lock-step run. This loop waits on the subscriptions and the SIGINT guard
+    only, takes every queued message of each ready subscription, and calls its callback in
+    arrival order per subscription. The node's services and timers are still served by
+    `executor.spin_once(0)` every `service_period` seconds, so `ros2 param` keeps working.
+    Uses the wait-set API that rclpy's own `wait_for_message` uses.
+    """
+
+    def __init__(
+        self, node: Node, executor: SingleThreadedExecutor, service_period: float = 0.1
+    ) -> None:
+        self._node = node
+        self._executor = executor
+        self._subs = list(node.subscriptions)
+        self._wait_set = _rclpy.WaitSet(len(self._subs), 1, 0, 0, 0, 0, node.context.handle)
+        self._sigint = SignalHandlerGuardCondition(context=node.context)
+        self._service_period = service_period
+        self._next_service = 0.0
+
+    def spin_once(self, timeout_sec: float) -> int:
+        """Wait up to timeout_sec for messages; dispatch all that are queued; return the count."""
+        if not self._node.context.ok():
+            raise ExternalShutdownException
+        now = time.monotonic()
+        if now >= self._next_service:
+            self._executor.spin_once(timeout_sec=0.0)
+            self._next_service = now + self._service_period
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for sub in self._subs:
+            wait_set.add_subscription(sub.handle)
+        wait_set.add_guard_condition(self._sigint.handle)
+        wait_set.wait(max(0, int(timeout_sec * 1e9)))
+        if self._sigint.handle.pointer in wait_set.get_ready_entities("guard_condition"):
+            raise ExternalShutdownException
+        ready = wait_set.get_ready_entities("subscription")
+        taken = 0
+        for sub in self._subs:
+            if sub.handle.pointer not in ready:
+                continue
+            while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                sub.callback(info[0])
+                taken += 1
+        return taken
+
+    def spin_until(self, done: Callable[[], bool], poll: float = 0.1) -> None:
+        """Dispatch messages until done() is true or the context shuts down."""
+        while not done():
+            self.spin_once(poll)

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
+    MessageLoop,
     declare_bool,
     declare_float,
     declare_str,
@@ -236,16 +237,16 @@ class PlantNode(Node):
 
     # ---------------------------------------------------------------- run
 
-    def wait_for_graph(self, executor: SingleThreadedExecutor) -> bool:
+    def wait_for_graph(self, loop: MessageLoop) -> bool:
         """Wait until driver, controller and recorder are connected; False on timeout."""
         deadline = time.monotonic() + self.start_timeout
         while time.monotonic() < deadline:
             if self._graph_ready():
                 settle = time.monotonic() + self.settle_time
                 while time.monotonic() < settle:
-                    executor.spin_once(timeout_sec=0.01)
+                    loop.spin_once(timeout_sec=0.01)
                 return True
-            executor.spin_once(timeout_sec=0.05)
+            loop.spin_once(timeout_sec=0.05)
         return False
 
     def _graph_ready(self) -> bool:
@@ -275,14 +276,14 @@ class PlantNode(Node):
             return SimStatus.END_DISTANCE, f"distance {end.distance} m reached"
         return None
 
-    def wait_for_answer(self, executor: SingleThreadedExecutor, step: int) -> bool:
+    def wait_for_answer(self, loop: MessageLoop, step: int) -> bool:
         """Lock-step: spin until step is answered; False if it was not (timeout, peer gone)."""
         deadline = time.monotonic() + (0.0 if self._missed else self.answer_timeout)
         while not self.answered(step):
             if self._peer_gone() or time.monotonic() >= deadline:
-                executor.spin_once(timeout_sec=0.0)
+                loop.spin_once(timeout_sec=0.0)
                 break
-            executor.spin_once(timeout_sec=0.01)
+            loop.spin_once(timeout_sec=0.01)
         answered = self.answered(step)
         if answered == self._missed:
             state = "answered again" if answered else "not answered"
@@ -294,9 +295,9 @@ class PlantNode(Node):
         gone_controller = self.expect_controller and self.count_publishers(topics.COMMAND) == 0
         return gone_controller or self.count_publishers(topics.DEMAND) == 0
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
+    def run(self, loop: MessageLoop) -> None:
         self.get_logger().info("waiting for the graph to connect")
-        if not self.wait_for_graph(executor):
+        if not self.wait_for_graph(loop):
             self.fail(f"graph did not connect within {self.start_timeout} s")
             return
         self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.mode)
@@ -312,10 +313,10 @@ class PlantNode(Node):
                 next_progress += self.progress_period or math.inf
             end = self.end_reason(out)
             if self.mode == "lockstep":
-                missed = not self.wait_for_answer(executor, out.k)
+                missed = not self.wait_for_answer(loop, out.k)
             else:
                 next_tick += period
-                missed = self.spin_until(executor, next_tick, out.k)
+                missed = self.spin_until(loop, next_tick, out.k)
             self.publish_timing(out.k, missed)
             demand = self.demand_for(out.k)
             if end is not None:
@@ -326,11 +327,11 @@ class PlantNode(Node):
         self.publish_status(out.k, SimStatus.PHASE_FINISHED, end[0], end[1])
         self.get_logger().info(f"run over: {end[1]}; published {self._published}")
 
-    def spin_until(self, executor: SingleThreadedExecutor, tick: float, step: int) -> bool:
+    def spin_until(self, loop: MessageLoop, tick: float, step: int) -> bool:
         """Real time: process callbacks until the wall tick; True if step's command was late."""
         while (remaining := tick - time.monotonic()) > 0.0:
-            executor.spin_once(timeout_sec=remaining)
-        executor.spin_once(timeout_sec=0.0)
+            loop.spin_once(timeout_sec=remaining)
+        loop.spin_once(timeout_sec=0.0)
         return self.expect_controller and step not in self._commands
 
     def progress(self, out: PlantOutput) -> None:
@@ -403,7 +404,7 @@ def main(args: Sequence[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            node.run(executor)
+            node.run(MessageLoop(node, executor))
         except (KeyboardInterrupt, ExternalShutdownException):
             node.get_logger().info("interrupted")
         finally:

@@ -22,6 +22,7 @@ from rclpy.serialization import deserialize_message
 
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
+    MessageLoop,
     declare_bool,
     declare_float,
     declare_str,
@@ -129,8 +130,9 @@ def main(args: Sequence[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
+            loop = MessageLoop(node, executor)
             while not node.done:
-                executor.spin_once(timeout_sec=0.05)
+                loop.spin_once(0.05)
                 node.poll_end()
         except (KeyboardInterrupt, ExternalShutdownException):
             node.get_logger().info(
