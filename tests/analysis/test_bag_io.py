@@ -21,6 +21,7 @@ from rail_abs_sim.bag import (
     read_bag,
     typestore,
 )
+from rail_abs_sim.bag import reader as reader_module
 
 T = typestore().types
 
@@ -338,3 +339,50 @@ def test_progress_is_reported(short_bag: Path) -> None:
     data = read_bag(short_bag, progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (data.message_count, data.message_count)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+def _assert_same_columns(fast: Any, slow: Any) -> None:
+    assert set(fast.fields) == set(slow.fields)
+    for name, expected in slow.fields.items():
+        got = fast.fields[name]
+        assert got.shape == expected.shape and got.dtype == expected.dtype, name
+        if expected.dtype == object:
+            assert all(_equal(a, b) for a, b in zip(got, expected, strict=True)), name
+        else:
+            np.testing.assert_array_equal(got, expected, err_msg=name)
+
+
+def _equal(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray):
+        return bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+    return bool(a == b)
+
+
+@pytest.mark.parametrize("msgtype", sorted(set(TOPICS.values())))
+def test_columnar_fast_path_equals_rosbags(
+    tmp_path: Path, msgtype: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Strings and sequences of varying lengths make several layouts, some of equal size."""
+    with BagWriter(tmp_path / "bag") as bag:
+        bag.add_topic("/x", msgtype)
+        for k in range(40):
+            bag.write("/x", k, _message(msgtype, k % 13 if k % 2 else 10 + k % 3))
+    fast = read_bag(tmp_path / "bag")["/x"]
+    monkeypatch.setattr(reader_module, "decode_group", lambda *_: None)
+    slow = read_bag(tmp_path / "bag")["/x"]
+    _assert_same_columns(fast, slow)
+
+
+def test_changing_axle_count_gives_one_object_per_row(tmp_path: Path) -> None:
+    status = "rail_abs_msgs/msg/AxleSpeed"
+    with BagWriter(tmp_path / "bag") as bag:
+        bag.add_topic("/s", status)
+        for k in range(6):
+            msg = _message(status, k)
+            if k >= 3:
+                msg.axle_speed = msg.axle_speed[:2]
+                msg.valid = msg.valid[:2]
+            bag.write("/s", k, msg)
+    speeds = read_bag(tmp_path / "bag")["/s"]["axle_speed"]
+    assert speeds.dtype == object
+    assert [len(row) for row in speeds] == [3, 3, 3, 2, 2, 2]

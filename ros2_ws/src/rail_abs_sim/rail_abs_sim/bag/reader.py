@@ -37,6 +37,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from .columnar import Mismatch, decode_group
 from .errors import BagReadError, TopicMissingError
 from .types import typestore as project_typestore
 
@@ -58,6 +59,7 @@ NUMPY_DTYPES = {
     "float64": np.float64,
 }
 PROGRESS_EVERY = 20_000
+MAX_SPLITS = 8  # layout splits of one length group before falling back to rosbags
 
 Progress = Callable[[int, int], None]
 """Progress callback: (messages read so far, total messages or 0 when unknown)."""
@@ -285,34 +287,126 @@ def _collect(
     total: int,
     progress: Progress | None,
 ) -> dict[str, TopicSeries]:
-    layouts = {topic: _columns(store, msgtype, "") for topic, msgtype in msgtypes.items()}
     stamps: dict[str, list[int]] = {topic: [] for topic in msgtypes}
-    values: dict[str, list[list[Any]]] = {t: [[] for _ in cols] for t, cols in layouts.items()}
-    deserialize = store.deserialize_cdr
+    raws: dict[str, list[bytes]] = {topic: [] for topic in msgtypes}
     for done, (topic, t_ns, raw) in enumerate(stream, start=1):
-        msg = deserialize(raw, msgtypes[topic])
         stamps[topic].append(t_ns)
-        for column, bucket in zip(layouts[topic], values[topic], strict=True):
-            bucket.append(column.get(msg))
+        raws[topic].append(raw)
         if progress is not None and done % PROGRESS_EVERY == 0:
             progress(done, total)
     read = sum(len(s) for s in stamps.values())
     if progress is not None and (read == 0 or read % PROGRESS_EVERY):
         progress(read, total)
-    return {
-        topic: _series(topic, msgtypes[topic], stamps[topic], layouts[topic], values[topic])
-        for topic in msgtypes
-    }
+    series = {}
+    for topic, msgtype in msgtypes.items():
+        fields = _topic_fields(raws[topic], msgtype, store)
+        t = np.asarray(stamps[topic], dtype=np.int64) * 1e-9
+        series[topic] = TopicSeries(topic, msgtype, t, fields)
+    return series
 
 
-def _series(
-    topic: str, msgtype: str, stamps: list[int], layout: tuple[_Column, ...], values: list[Any]
-) -> TopicSeries:
+def _topic_fields(raws: list[bytes], msgtype: str, store: Typestore) -> dict[str, np.ndarray]:
+    """Columns of one topic. Each group of equally long messages is decoded at once by the
+    columnar fast path when it can and agrees with rosbags on the group's first and last
+    message; otherwise message by message through rosbags."""
+    layout = _columns(store, msgtype, "")
+    lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+    parts: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+    for length in np.unique(lengths):
+        index = np.flatnonzero(lengths == length)
+        _decode(raws, index, store, msgtype, layout, parts, depth=0)
+    if not parts:
+        return _deserialize([], store, msgtype, layout)
+    return _merge(parts, len(raws))
+
+
+def _decode(
+    raws: list[bytes],
+    index: np.ndarray,
+    store: Typestore,
+    msgtype: str,
+    layout: tuple[_Column, ...],
+    parts: list[tuple[np.ndarray, dict[str, np.ndarray]]],
+    depth: int,
+) -> None:
+    """Decode raws[index] into parts; split groups whose layouts differ (a few levels deep)."""
+    group = [raws[i] for i in index]
+    result = decode_group(group, store, msgtype)
+    if isinstance(result, Mismatch) and depth < MAX_SPLITS:
+        for value in np.unique(result.values):
+            sub = index[result.values == value]
+            _decode(raws, sub, store, msgtype, layout, parts, depth + 1)
+        return
+    if isinstance(result, dict) and _agrees(result, group, store, msgtype, layout):
+        parts.append((index, result))
+    else:
+        parts.append((index, _deserialize(group, store, msgtype, layout)))
+
+
+def _deserialize(
+    raws: list[bytes], store: Typestore, msgtype: str, layout: tuple[_Column, ...]
+) -> dict[str, np.ndarray]:
+    """Columns through rosbags' deserializer, one message at a time."""
+    values: list[list[Any]] = [[] for _ in layout]
+    deserialize = store.deserialize_cdr
+    for raw in raws:
+        msg = deserialize(raw, msgtype)
+        for column, bucket in zip(layout, values, strict=True):
+            bucket.append(column.get(msg))
     fields: dict[str, np.ndarray] = {}
     for column, bucket in zip(layout, values, strict=True):
         fields.update(_to_arrays(column, bucket))
-    t = np.asarray(stamps, dtype=np.int64) * 1e-9
-    return TopicSeries(topic, msgtype, t, fields)
+    return fields
+
+
+def _agrees(
+    fields: Mapping[str, np.ndarray],
+    raws: list[bytes],
+    store: Typestore,
+    msgtype: str,
+    layout: tuple[_Column, ...],
+) -> bool:
+    """The fast path's first and last rows equal rosbags' decoding of those messages."""
+    picks = [0, len(raws) - 1]
+    reference = _deserialize([raws[i] for i in picks], store, msgtype, layout)
+    if set(reference) != set(fields):
+        return False
+    return all(
+        _same(expected[row], fields[name][pick])
+        for name, expected in reference.items()
+        for row, pick in enumerate(picks)
+    )
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray | np.generic) and a.dtype.kind in "biuf":
+        other = np.asarray(b)
+        return (
+            a.shape == other.shape
+            and a.dtype == other.dtype
+            and bool(np.array_equal(a, other, equal_nan=a.dtype.kind == "f"))
+        )
+    return bool(a == b)
+
+
+def _merge(parts: list[tuple[np.ndarray, dict[str, np.ndarray]]], n: int) -> dict[str, np.ndarray]:
+    """Put the groups' rows back in message order."""
+    if len(parts) == 1:
+        return parts[0][1]
+    order = np.concatenate([index for index, _ in parts])
+    merged = {}
+    for name in parts[0][1]:
+        arrays = [fields[name] for _, fields in parts]
+        if len({(a.dtype, a.shape[1:]) for a in arrays}) == 1:
+            out = np.empty((n, *arrays[0].shape[1:]), dtype=arrays[0].dtype)
+            out[order] = np.concatenate(arrays)
+        else:  # e.g. the axle count changes: one object per row
+            out = np.empty(n, dtype=object)
+            for (index, _), array in zip(parts, arrays, strict=True):
+                for row, i in enumerate(index):
+                    out[i] = array[row]
+        merged[name] = out
+    return merged
 
 
 def _columns(store: Typestore, msgtype: str, prefix: str) -> tuple[_Column, ...]:
