@@ -10,6 +10,7 @@ import pytest
 from rail_abs_sim.model import brake, contact, creepage, lateral, normal
 from rail_abs_sim.model.adhesion import CONDITIONS, AdhesionMap, Patch
 from rail_abs_sim.model.params import VehicleParams, preset
+from rail_abs_sim.model.plant import wheelset_forces
 from rail_abs_sim.model.track import Segment, Track, cant_from_mm
 
 P = preset("paper")
@@ -192,3 +193,31 @@ def test_params_defaults_are_table_1():
     assert (p.f11, p.f22, p.f23, p.f33) == (7.44e6, 6.79e6, 13.7e3, 3120.0)
     assert p.f_table_unassigned == 2.563e6
     assert p.axle_load == pytest.approx(12262.5)
+
+
+@pytest.mark.parametrize("law", ["polach", "she", "linear"])
+@pytest.mark.parametrize(
+    "state",
+    [(20.0, -1 / 300, 0.1, 0.01, 0.02, 0.001, 0.01, 45.0, 44.0),
+     (5.0, 1 / 500, 0.05, -0.004, -0.01, -0.002, 0.0, 0.0, 0.0),
+     (30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 70.0, 71.0)],
+)
+def test_inlined_wheelset_forces_match_the_readable_modules(law, state):
+    V, kappa, cant, y, yd, psi, psid, wl, wr = state
+    p = P.replace(saturation=law)
+    cond = CONDITIONS["wet"]
+    f = wheelset_forces(p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, 100.0)
+    slip = creepage.slip_velocities(V, kappa, y, yd, psi, psid, wl, wr, p.r0, p.a, p.conicity,
+                                    p.delta0)
+    c = creepage.creepages(slip, V)
+    n_l, n_r = normal.normal_forces(p.axle_load + 100.0, p.axle_mass, p.cg_height, p.a, V, kappa,
+                                    cant, p.g, p.I_y, 0.5 * (wl + wr), psid)
+    assert (f.n_l, f.n_r) == pytest.approx((n_l, n_r))
+    sides = (("l", c.x_left, c.spin_left, n_l), ("r", c.x_right, c.spin_right, n_r))
+    for side, gx, gsp, n in sides:
+        w = math.hypot(gx * V, c.y * V)
+        ref = contact.creep_force(law, gx, c.y, gsp, n, cond.mu(w), p.f11, p.f22, p.f23, p.f33,
+                                  cond.kA, cond.kS)
+        assert getattr(f, f"fx_{side}") == pytest.approx(ref.x, abs=1e-9)
+        assert getattr(f, f"fy_{side}") == pytest.approx(ref.y, abs=1e-9)
+        assert getattr(f, f"mz_{side}") == pytest.approx(ref.mz, abs=1e-9)

@@ -34,13 +34,13 @@ from rail_abs_sim.model.brake import DeadTime, actuator_step, pressure_rate
 from rail_abs_sim.model.contact import polach_factor, she_factor
 from rail_abs_sim.model.errors import InputError, IntegrationError
 from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
-from rail_abs_sim.model.normal import normal_forces
 from rail_abs_sim.model.params import VehicleParams
 from rail_abs_sim.model.scenario import Scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
 from rail_abs_sim.model.track import Track
 
 V_MIN = 0.01  # speed floor in creepage denominators (m/s)
+_NO_WHEEL = (0.0, 0.0, 0.0)
 N_STATE = 7  # states per wheelset
 I_Y, I_YD, I_PSI, I_PSID, I_WL, I_WR, I_P = range(N_STATE)
 
@@ -75,16 +75,41 @@ class WheelsetForces(NamedTuple):
     r_r: float  # right (m)
 
 
-def _saturate(
-    law: str, cond: AdhesionCondition, fx: float, fy: float, normal: float, slip_speed: float
-) -> tuple[float, float]:
-    """(q, mu): saturation factor and falling friction, eqs (15)-(19) with Polach 2005."""
-    mu = cond.mu0 * ((1.0 - cond.A) * math.exp(-cond.B * slip_speed) + cond.A)
-    if law == "polach":
-        return polach_factor(math.hypot(fx, fy), mu * normal, cond.kA, cond.kS), mu
-    if law == "she":
-        return she_factor(math.hypot(fx, fy), mu * normal), mu
-    return 1.0, mu
+class _Constants(NamedTuple):
+    """Per-parameter-set constants of the contact model, computed once."""
+
+    r0: float
+    a: float
+    conicity: float
+    cos_d: float
+    sin_d: float
+    f11: float
+    f22: float
+    f23: float
+    f33: float
+    law: str
+    axle_load: float
+    axle_mass: float
+    cg_height: float
+    g: float
+    I_y: float
+
+
+_CONSTANTS: dict[int, tuple[VehicleParams, _Constants]] = {}
+
+
+def _constants(p: VehicleParams) -> _Constants:
+    cached = _CONSTANTS.get(id(p))
+    if cached is not None and cached[0] is p:
+        return cached[1]
+    consts = _Constants(
+        p.r0, p.a, p.conicity, math.cos(p.delta0), math.sin(p.delta0), p.f11, p.f22, p.f23,
+        p.f33, p.saturation, p.axle_load, p.axle_mass, p.cg_height, p.g, p.I_y,
+    )  # fmt: skip
+    if len(_CONSTANTS) > 64:
+        _CONSTANTS.clear()
+    _CONSTANTS[id(p)] = (p, consts)
+    return consts
 
 
 def wheelset_forces(
@@ -101,75 +126,61 @@ def wheelset_forces(
     omega_r: float,
     load_transfer: float = 0.0,
 ) -> WheelsetForces:
-    """Creepages, normal forces and saturated creep forces of one wheelset (eqs 1-6, 9-19)."""
+    """Creepages, normal forces and saturated creep forces of one wheelset (eqs 1-6, 9-19).
+
+    The same equations as creepage.py, normal.py and contact.py, inlined for speed.
+    """
+    c = _constants(p)
+    a = c.a
     v_ref = V if V > V_MIN else V_MIN
     inv_v = 1.0 / v_ref
-    r_l = p.r0 + p.conicity * y  # section 3: rolling radii
-    r_r = p.r0 - p.conicity * y
-    cos_d = math.cos(p.delta0)
-    sin_d = math.sin(p.delta0)
+    r_l = c.r0 + c.conicity * y  # section 3: rolling radii
+    r_r = c.r0 - c.conicity * y
     # slip velocities, numerators of eqs (1)-(6)
-    vx_l = V * (1.0 - p.a * kappa) - p.a * psi_dot - r_l * omega_l  # eq (4)
-    vx_r = V * (1.0 + p.a * kappa) + p.a * psi_dot - r_r * omega_r  # eq (1)
+    vx_l = V * (1.0 - a * kappa) - a * psi_dot - r_l * omega_l  # eq (4)
+    vx_r = V * (1.0 + a * kappa) + a * psi_dot - r_r * omega_r  # eq (1)
     vy = y_dot - V * psi  # eqs (2), (5)
-    yaw_abs = (psi_dot + V * kappa) * cos_d
+    yaw_abs = (psi_dot + V * kappa) * c.cos_d
     gx_l, gx_r, gy = vx_l * inv_v, vx_r * inv_v, vy * inv_v
-    gsp_l = (-omega_l * sin_d + yaw_abs) * inv_v  # eq (6)
-    gsp_r = (omega_r * sin_d + yaw_abs) * inv_v  # eq (3)
-    # eqs (13)-(14), quasi-static
-    n_l, n_r = normal_forces(
-        p.axle_load + load_transfer,
-        p.axle_mass,
-        p.cg_height,
-        p.a,
-        V,
-        kappa,
-        cant,
-        p.g,
-        p.I_y,
-        0.5 * (omega_l + omega_r),
-        psi_dot,
-    )
+    gsp_l = (-omega_l * c.sin_d + yaw_abs) * inv_v  # eq (6)
+    gsp_r = (omega_r * c.sin_d + yaw_abs) * inv_v  # eq (3)
+    # eqs (13)-(14), quasi-static (normal.normal_forces)
+    u_lat = c.g * cant * ((kappa > 0.0) - (kappa < 0.0)) - V * V * kappa
+    gyro = c.I_y * 0.5 * (omega_l + omega_r) * (psi_dot + V * kappa)
+    half = 0.5 * (c.axle_load + load_transfer)
+    half_diff = 0.5 * (c.cg_height * c.axle_mass * u_lat - gyro) / a
+    half_diff = -half if half_diff < -half else min(half_diff, half)
+    n_l, n_r = half + half_diff, half - half_diff
     # Kalker linear, Garg & Dukkipati: force on the wheel
-    lin_fx_l, lin_fx_r = -p.f11 * gx_l, -p.f11 * gx_r
-    lin_fy_l = -p.f22 * gy - p.f23 * gsp_l
-    lin_fy_r = -p.f22 * gy - p.f23 * gsp_r
+    lin_fx_l, lin_fx_r = -c.f11 * gx_l, -c.f11 * gx_r
+    lin_fy_l = -c.f22 * gy - c.f23 * gsp_l
+    lin_fy_r = -c.f22 * gy - c.f23 * gsp_r
+    # eqs (15)-(19): falling friction at the slip speed, then saturation
     w_l, w_r = math.hypot(vx_l, vy), math.hypot(vx_r, vy)
-    q_l, mu_l = _saturate(p.saturation, cond, lin_fx_l, lin_fy_l, n_l, w_l)
-    q_r, mu_r = _saturate(p.saturation, cond, lin_fx_r, lin_fy_r, n_r, w_r)
+    mu_l = cond.mu(w_l)
+    mu_r = cond.mu(w_r)
+    q_l = _factor(c.law, math.hypot(lin_fx_l, lin_fy_l), mu_l * n_l, cond)
+    q_r = _factor(c.law, math.hypot(lin_fx_r, lin_fy_r), mu_r * n_r, cond)
     fx_l, fy_l = q_l * lin_fx_l, q_l * lin_fy_l
     fx_r, fy_r = q_r * lin_fx_r, q_r * lin_fy_r
-    mz_l = q_l * (p.f23 * gy - p.f33 * gsp_l)
-    mz_r = q_r * (p.f23 * gy - p.f33 * gsp_r)
+    mz_l = q_l * (c.f23 * gy - c.f33 * gsp_l)
+    mz_r = q_r * (c.f23 * gy - c.f33 * gsp_r)
     # eqs (9)-(12): projection onto the track frame (small yaw)
-    fyh_l, fyh_r = fy_l * cos_d, fy_r * cos_d
+    fyh_l, fyh_r = fy_l * c.cos_d, fy_r * c.cos_d
     return WheelsetForces(
-        gx_l,
-        gx_r,
-        gy,
-        gsp_l,
-        gsp_r,
-        fx_l,
-        fx_r,
-        fy_l,
-        fy_r,
-        mz_l,
-        mz_r,
-        fx_l - psi * fyh_l,
-        fx_r - psi * fyh_r,
-        psi * fx_l + fyh_l,
-        psi * fx_r + fyh_r,
-        n_l,
-        n_r,
-        mu_l,
-        mu_r,
-        w_l,
-        w_r,
-        q_l,
-        q_r,
-        r_l,
-        r_r,
-    )
+        gx_l, gx_r, gy, gsp_l, gsp_r, fx_l, fx_r, fy_l, fy_r, mz_l, mz_r,
+        fx_l - psi * fyh_l, fx_r - psi * fyh_r, psi * fx_l + fyh_l, psi * fx_r + fyh_r,
+        n_l, n_r, mu_l, mu_r, w_l, w_r, q_l, q_r, r_l, r_r,
+    )  # fmt: skip
+
+
+def _factor(law: str, f_lin: float, mu_n: float, cond: AdhesionCondition) -> float:
+    """Saturation factor q = F_sat / F_lin of the named law (contact.py)."""
+    if law == "polach":
+        return polach_factor(f_lin, mu_n, cond.kA, cond.kS)
+    if law == "she":
+        return she_factor(f_lin, mu_n)
+    return 1.0
 
 
 @dataclass(frozen=True)
@@ -366,6 +377,7 @@ class Plant:
         self.track = scenario.track()
         self.adhesion = scenario.adhesion()
         self.context = ModelContext(params, self.track, self.adhesion)
+        self._mass = params.vehicle_mass
         self.t = 0.0
         self.k = 0
         self.s = scenario.s0
@@ -383,7 +395,7 @@ class Plant:
         self._dead = DeadTime(params.dead_time, self.dt, (0.0,) * n)
         self._sensors = SensorModel(scenario.sensors, n)
         self._evaluate()
-        self._sample = self._sensors.sample(self.axle_omega(), self.V, self._specific_force())
+        self._sample: AxleSpeedSample | None = self._take_sample()
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **kwargs: float) -> Plant:
@@ -421,8 +433,9 @@ class Plant:
         """Mean spin of each axle's wheels (rad/s)."""
         return [0.5 * (a + b) for a, b in zip(self.omega_l, self.omega_r, strict=True)]
 
-    def _specific_force(self) -> float:
-        return self.V_dot + self.params.g * math.sin(self._geom[2])
+    def _take_sample(self) -> AxleSpeedSample:
+        specific_force = self.V_dot + self.params.g * math.sin(self._geom[2])
+        return self._sensors.sample(self.axle_omega(), self.V, specific_force)
 
     # -------------------------------------------------------------- evaluation
 
@@ -474,22 +487,26 @@ class Plant:
             self._substep(self.h, delayed)
         self.k += 1
         self.t = self.k * self.dt
-        self._sample = self._sensors.sample(self.axle_omega(), self.V, self._specific_force())
+        self._sample = None if self._sensors.ideal else self._take_sample()
 
     def _check_command(self, valve_command: object) -> tuple[float, ...]:
         try:
-            values = tuple(float(v) for v in valve_command)  # type: ignore[attr-defined]
+            values = [float(v) for v in valve_command]  # type: ignore[attr-defined]
         except (TypeError, ValueError) as err:
             raise InputError(f"valve command {valve_command!r}: not a sequence of numbers") from err
         if len(values) != self.n_axles:
             raise InputError(
                 f"valve command has {len(values)} entries; the plant has {self.n_axles} axle(s)"
             )
+        p_max = self.params.p_max
         for i, value in enumerate(values):
             if not math.isfinite(value):
                 raise InputError(f"valve command[{i}] = {value!r}: NaN and inf are refused")
-        p_max = self.params.p_max
-        return tuple(min(max(v, 0.0), p_max) for v in values)
+            if value < 0.0:
+                values[i] = 0.0
+            elif value > p_max:
+                values[i] = p_max
+        return tuple(values)
 
     def _substep(self, h: float, command: tuple[float, ...]) -> None:
         p = self.params
@@ -504,10 +521,11 @@ class Plant:
         v_ref = V if V > V_MIN else V_MIN
         spin_plan = [self._spin_plan(i, h, v_ref) for i in range(self.n_axles)]
         # vehicle equation, implicit in the creep forces: M dV = h (F0 + G - C_V dV + C_r d_omega)
+        mass = self._mass
         force0 = sum(f.FX_l + f.FX_r for f in self._forces)
-        gravity = -p.vehicle_mass * p.g * math.sin(theta) - resistance(p, V)
+        gravity = -mass * p.g * math.sin(theta) - resistance(p, V)
         rhs_v = force0 + gravity
-        lhs_v = p.vehicle_mass
+        lhs_v = mass
         for plan in spin_plan:
             for c_r, c_v, alpha, beta, _free in plan:
                 rhs_v += c_r * alpha
@@ -530,22 +548,20 @@ class Plant:
     def _spin_plan(
         self, i: int, h: float, v_ref: float
     ) -> list[tuple[float, float, float, float, bool]]:
-        """Per spin degree of freedom: (C_r, C_V, alpha, beta, free) with d_omega = alpha + beta dV.
-
-        C_r = sum c r, C_V = sum c r omega / V with the secant damping c = q f11 / V of each wheel.
-        """
+        """Per spin degree of freedom of axle i: (C_r, C_V, alpha, beta, free), see _spin_dof."""
         p = self.params
         f = self._forces[i]
         t_brake = self.pressure[i] * p.brake_gain  # eq (24)
-        c_l, c_r = f.q_l * p.f11 / v_ref, f.q_r * p.f11 / v_ref
-        wl, wr = self.omega_l[i], self.omega_r[i]
-        tq_l, tq_r = spin_torque(f)
-        if p.solid_axle:
-            wheels = [(c_l, f.r_l, wl), (c_r, f.r_r, wr)]
-            return [_spin_dof(wheels, 0.5 * (wl + wr), tq_l + tq_r, t_brake, p.I_y, h, v_ref)]
+        left = (f.q_l * p.f11 / v_ref, f.r_l, self.omega_l[i])
+        right = (f.q_r * p.f11 / v_ref, f.r_r, self.omega_r[i])
+        tq_l, tq_r = -f.r_l * f.fx_l, -f.r_r * f.fx_r  # creep torques, positive in braking
+        if p.solid_axle:  # eqs (22) + (23) on one axle
+            omega = 0.5 * (left[2] + right[2])
+            return [_spin_dof(left, right, omega, tq_l + tq_r, t_brake, p.I_y, h, v_ref)]
+        half_i, half_t = 0.5 * p.I_y, 0.5 * t_brake
         return [
-            _spin_dof([(c_l, f.r_l, wl)], wl, tq_l, 0.5 * t_brake, 0.5 * p.I_y, h, v_ref),
-            _spin_dof([(c_r, f.r_r, wr)], wr, tq_r, 0.5 * t_brake, 0.5 * p.I_y, h, v_ref),
+            _spin_dof(left, _NO_WHEEL, left[2], tq_l, half_t, half_i, h, v_ref),  # eq (22)
+            _spin_dof(right, _NO_WHEEL, right[2], tq_r, half_t, half_i, h, v_ref),  # eq (23)
         ]
 
     def _apply_spin(
@@ -657,11 +673,13 @@ class Plant:
             pressure_command=tuple(self.command),
             torque=tuple(pc * p.brake_gain for pc in self.pressure),
         )
-        return PlantOutput(self.t, self.k, self.stopped, truth, brake, self._sample)
+        return PlantOutput(self.t, self.k, self.stopped, truth, brake, self.sensor_sample)
 
     @property
     def sensor_sample(self) -> AxleSpeedSample:
-        """The sensor sample taken at the present t_k."""
+        """The sensor sample at the present t_k (ideal sensors are sampled on demand)."""
+        if self._sample is None:
+            self._sample = self._take_sample()
         return self._sample
 
     @property
@@ -671,7 +689,8 @@ class Plant:
 
 
 def _spin_dof(
-    wheels: list[tuple[float, float, float]],
+    wheel_a: tuple[float, float, float],
+    wheel_b: tuple[float, float, float],
     omega: float,
     creep_torque: float,
     t_brake: float,
@@ -681,14 +700,17 @@ def _spin_dof(
 ) -> tuple[float, float, float, float, bool]:
     """Linearised implicit Euler of one spin equation with stick logic.
 
-    wheels: (c, r, omega_w) of the wheels on this spin degree of freedom.
-    Returns (C_r, C_V, alpha, beta, free).
+    wheel_a, wheel_b: (c, r, omega_w) of the wheels on this spin degree of freedom (c = 0 for
+    none), c the secant creep damping q f11 / V (N s/m). Returns (C_r, C_V, alpha, beta, free):
+    d_omega = alpha + beta dV, and the vehicle sees dF = -C_V dV + C_r d_omega.
     """
-    c_r = sum(c * r for c, r, _ in wheels)
-    c_rr = sum(c * r * r for c, r, _ in wheels)
-    c_v = sum(c * r * w for c, r, w in wheels) / v_ref
-    c_rv = sum(c * r * r * w for c, r, w in wheels) / v_ref
     if omega <= 0.0 and creep_torque <= t_brake:
         return 0.0, 0.0, 0.0, 0.0, False  # locked and sticking
+    c_a, r_a, w_a = wheel_a
+    c_b, r_b, w_b = wheel_b
+    c_r = c_a * r_a + c_b * r_b
+    c_rr = c_a * r_a * r_a + c_b * r_b * r_b
+    c_v = (c_a * r_a * w_a + c_b * r_b * w_b) / v_ref
+    c_rv = (c_a * r_a * r_a * w_a + c_b * r_b * r_b * w_b) / v_ref
     denom = inertia + h * c_rr
     return c_r, c_v, h * (creep_torque - t_brake) / denom, h * c_rv / denom, True

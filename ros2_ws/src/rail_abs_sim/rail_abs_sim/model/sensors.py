@@ -65,7 +65,7 @@ class SensorModel:
         self.params = params
         self._rng = np.random.default_rng(params.seed)
         self._last = [0.0] * n_axles
-        self._ideal = (
+        self.ideal = (
             params.noise_std == 0.0
             and params.quantisation == 0.0
             and params.dropout_probability == 0.0
@@ -74,7 +74,7 @@ class SensorModel:
     def sample(self, omega_axle: list[float], V: float, specific_force: float) -> AxleSpeedSample:
         """Measure the axle speeds, speed over ground and specific force."""
         p = self.params
-        if self._ideal:
+        if self.ideal:
             speeds, valid = tuple(omega_axle), (True,) * len(omega_axle)
         else:
             speeds, valid = self._noisy(omega_axle)
