@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 STALE_COMMAND = 1
 VENT_TIMEOUT = 2
@@ -167,3 +168,18 @@ class Supervisor:
             self.counters.in_bad_burst.add(kind)
         else:
             self.counters.in_bad_burst.discard(kind)
+
+
+def supervised_valve(n_axles: int, params: SupervisionParams | None = None) -> Any:
+    """A valve hook for the in-process runner that applies the same supervision as the plant.
+
+    The lock-step graph hands the supervisor the command answering state k at t_k; so does this
+    hook, which makes in-process and graph runs of one scenario step through identical valves.
+    """
+    supervisor = Supervisor(n_axles, params)
+
+    def hook(t: float, command: Sequence[float], demand: float) -> tuple[float, ...]:
+        supervisor.accept(command, t, demand)
+        return supervisor.valve(t, demand).pressure
+
+    return hook

@@ -276,8 +276,11 @@ class PlantNode(Node):
             return SimStatus.END_DISTANCE, f"distance {end.distance} m reached"
         return None
 
-    def wait_for_answer(self, loop: MessageLoop, step: int) -> bool:
-        """Lock-step: spin until step is answered; False if it was not (timeout, peer gone)."""
+    def wait_for_answer(self, loop: MessageLoop, step: int) -> None:
+        """Lock-step: spin until step is answered, or until a timeout or a peer has gone.
+
+        After one miss the plant stops waiting (a dead controller would otherwise cost the
+        timeout at every step) until an answer arrives on time again."""
         deadline = time.monotonic() + (0.0 if self._missed else self.answer_timeout)
         while not self.answered(step):
             if self._peer_gone() or time.monotonic() >= deadline:
@@ -289,7 +292,6 @@ class PlantNode(Node):
             state = "answered again" if answered else "not answered"
             self.get_logger().warning(f"step {step}: {state}")
         self._missed = not answered
-        return answered
 
     def _peer_gone(self) -> bool:
         gone_controller = self.expect_controller and self.count_publishers(topics.COMMAND) == 0
@@ -313,11 +315,11 @@ class PlantNode(Node):
                 next_progress += self.progress_period or math.inf
             end = self.end_reason(out)
             if self.mode == "lockstep":
-                missed = not self.wait_for_answer(loop, out.k)
+                self.wait_for_answer(loop, out.k)
             else:
                 next_tick += period
-                missed = self.spin_until(loop, next_tick, out.k)
-            self.publish_timing(out.k, missed)
+                self.spin_until(loop, next_tick)
+            self.publish_timing(out.k, self.expect_controller and out.k not in self._commands)
             demand = self.demand_for(out.k)
             if end is not None:
                 break
@@ -327,12 +329,11 @@ class PlantNode(Node):
         self.publish_status(out.k, SimStatus.PHASE_FINISHED, end[0], end[1])
         self.get_logger().info(f"run over: {end[1]}; published {self._published}")
 
-    def spin_until(self, loop: MessageLoop, tick: float, step: int) -> bool:
-        """Real time: process callbacks until the wall tick; True if step's command was late."""
+    def spin_until(self, loop: MessageLoop, tick: float) -> None:
+        """Real time: process callbacks until the wall tick."""
         while (remaining := tick - time.monotonic()) > 0.0:
             loop.spin_once(timeout_sec=remaining)
         loop.spin_once(timeout_sec=0.0)
-        return self.expect_controller and step not in self._commands
 
     def progress(self, out: PlantOutput) -> None:
         truth = out.truth

@@ -4,7 +4,8 @@ Messages arrive as raw CDR (`raw=True`) and go to the bag untouched; the bag tim
 stamp in its header (or the Clock message's time), read straight from the CDR, so bags of two
 lock-step runs are identical. The recorder closes the bag on the plant's end-of-run status, on
 SIGINT and on SIGTERM. At the end of a run it checks that every plant topic holds as many messages
-as the plant published, and, in lock-step, one command per state; a mismatch exits non-zero.
+as the plant published and, in lock-step, at least as many commands as reached the plant in time
+(rail/sim/timing says which did); a mismatch exits non-zero.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from rail_abs_controller.ros import (
     declare_str,
     ros_session,
 )
-from rail_abs_msgs.msg import SimStatus
+from rail_abs_msgs.msg import ControlTiming, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.bag import BagWriter, qos_profile
 from rail_abs_sim.bag.errors import BagError
@@ -61,6 +62,7 @@ class Recorder(Node):
         self.done = False
         self.exit_code = 0
         self.final: SimStatus | None = None
+        self.commands_received = 0  # commands the plant got in time, from rail/sim/timing
         self._final_wall = 0.0
         namespace = self.get_namespace()
         self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
@@ -79,6 +81,11 @@ class Recorder(Node):
             self.bag.write_raw(name, stamp_ns(data), data)
             if topic == topics.SIM_STATUS:
                 self._on_status(data)
+            elif (
+                topic == topics.TIMING
+                and not deserialize_message(data, ControlTiming).deadline_miss
+            ):
+                self.commands_received += 1
 
         return write
 
@@ -111,11 +118,11 @@ class Recorder(Node):
         for name, sent in zip(self.final.topics, self.final.published, strict=True):
             if counts.get(name, 0) != sent:
                 problems.append(f"{name}: {counts.get(name, 0)} in bag, plant published {sent}")
-        if self.lockstep:
-            states = counts[self._names[topics.TRUTH]]
-            commands = counts[self._names[topics.COMMAND]]
-            if commands < states:
-                problems.append(f"{commands} commands in bag for {states} states")
+        commands = counts[self._names[topics.COMMAND]]
+        if self.lockstep and commands < self.commands_received:
+            problems.append(
+                f"{commands} commands in bag, the plant received {self.commands_received}"
+            )
         return problems
 
 

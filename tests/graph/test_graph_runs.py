@@ -1,0 +1,164 @@
+"""The product through its real node graph: separate processes, real DDS, real bags on disk.
+
+Assertions read the bags the recorder wrote.
+"""
+
+from __future__ import annotations
+
+import signal
+
+import numpy as np
+import pytest
+
+from rail_abs_sim.analysis.metrics import MetricParams, compute_metrics
+from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.model.simulate import run as run_in_process
+from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
+from support.graph_run import (
+    GRAPH_DT,
+    SCENARIOS,
+    kill,
+    pid_of,
+    run_graph,
+    start_graph,
+    wait_for_sim_time,
+)
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+THRESHOLD = 0.18  # the paper scenario's bang-bang threshold (-)
+CUTOUT = 1.0  # the paper scenario's cut-out speed (m/s)
+# Stated overshoot allowance (-): the valve acts after a 20 ms dead time and a 0.1 s vent lag, and
+# the slip keeps rising meanwhile; at low speed the same wheel deceleration is a larger slip, so
+# the overshoot grows towards the cut-out speed (0.03 at 15 m/s, 0.06 near 1.2 m/s at 100 Hz).
+SLIP_MARGIN = 0.06
+TIMED_TOPICS = {"/rail/sim/timing"}  # wall-clock measurements: differ between runs by design
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper") / "run"
+    result = run_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    assert result.returncode == 0, result.stderr + result.stdout
+    return out, result
+
+
+def truth(bag):
+    return bag["/rail/truth/state"]
+
+
+def test_paper_run_summary_and_files(paper_run):
+    out, result = paper_run
+    for name in ("bag/metadata.yaml", "summary.md", "summary.json", "speed_slip.png", "brake.png"):
+        assert (out / name).exists(), name
+    assert "stopping_distance" in result.stdout
+    assert f"bag: {out / 'bag'}" in result.stdout
+
+
+def test_paper_run_no_lock_above_cutout(paper_run):
+    state = truth(read_bag(paper_run[0] / "bag"))
+    above = state["v"] > CUTOUT
+    omega = np.minimum(state["omega_left"], state["omega_right"]).min(axis=1)
+    assert above.any()
+    assert omega[above].min() > 0.5, "a wheel stopped turning above the cut-out speed"
+
+
+def test_paper_run_slip_bounded_by_threshold_plus_margin(paper_run):
+    state = truth(read_bag(paper_run[0] / "bag"))
+    slip = np.maximum(state["creepage_resultant_left"], state["creepage_resultant_right"]).max(
+        axis=1
+    )
+    above = state["v"] > CUTOUT
+    worst = int(np.argmax(np.where(above, slip, -1.0)))
+    assert slip[worst] <= THRESHOLD + SLIP_MARGIN, (
+        f"slip {slip[worst]:.3f} at t = {state.t[worst]:.2f} s above {THRESHOLD} + {SLIP_MARGIN}"
+    )
+    assert slip[above].max() >= THRESHOLD, "the controller never reached its threshold"
+
+
+def test_paper_run_wheel_at_rest_within_13_to_14_s(paper_run):
+    state = truth(read_bag(paper_run[0] / "bag"))
+    turning = np.maximum(state["omega_left"], state["omega_right"]).max(axis=1) > 0.0
+    rest = state.t[np.flatnonzero(turning)[-1] + 1]
+    assert 13.0 <= rest <= 14.0, f"wheel at rest at {rest:.2f} s"
+
+
+def test_paper_run_lost_no_message(paper_run):
+    bag = read_bag(paper_run[0] / "bag")
+    status = bag["/rail/sim/status"]
+    topics = status["topics"][-1]
+    published = status["published"][-1]
+    for topic, count in zip(topics, published, strict=True):
+        assert len(bag[topic]) == count, topic
+    timing = bag["/rail/sim/timing"]
+    assert not timing["deadline_miss"].any()
+    assert len(bag["/rail/brake/command"]) == len(truth(bag))
+    assert len(bag["/rail/brake/demand"]) == len(truth(bag))
+
+
+def test_lockstep_runs_are_identical(paper_run, tmp_path):
+    first = read_bag(paper_run[0] / "bag")
+    result = run_graph("paper.yaml", tmp_path / "again", "--dt", str(GRAPH_DT))
+    assert result.returncode == 0, result.stderr
+    second = read_bag(tmp_path / "again" / "bag")
+    assert set(first.topics) == set(second.topics)
+    for topic in sorted(set(first.topics) - TIMED_TOPICS):
+        a, b = first[topic], second[topic]
+        assert len(a) == len(b), topic
+        np.testing.assert_array_equal(a.t, b.t, err_msg=topic)
+        for field in a.fields:
+            np.testing.assert_array_equal(a[field], b[field], err_msg=f"{topic}.{field}")
+
+
+def test_graph_agrees_with_in_process_run(paper_run):
+    report = compute_metrics(read_bag(paper_run[0] / "bag"), MetricParams(slip_threshold=THRESHOLD))
+    scenario = load_scenario(SCENARIOS / "paper.yaml")
+    library = run_in_process(scenario, dt=GRAPH_DT, valve=supervised_valve(scenario.params.n_axles))
+    graph_distance = report.value("stopping_distance")
+    assert graph_distance == pytest.approx(library.stopping_distance, rel=1e-3)
+
+
+def test_killed_controller_falls_back_to_the_driver(tmp_path):
+    out = tmp_path / "kill"
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    try:
+        wait_for_sim_time(out, 4.0)
+        kill(pid_of(out, "controller"), signal.SIGKILL)
+        _, stderr = runner.communicate(timeout=300)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    assert runner.returncode == 3, stderr
+    assert "controller died" in stderr
+    bag = read_bag(out / "bag")
+    state = truth(bag)
+    assert state["v"][-1] == 0.0, "the train did not stop"
+    assert bag["/rail/sim/status"]["end_reason"][-1] == 1  # END_STOPPED
+    events = [e for events in bag["/rail/brake/status"]["events"] for e in events]
+    stale = [e for e in events if e["kind"] == STALE_COMMAND]
+    assert stale, "no stale-command supervision event in the bag"
+    brake = bag["/rail/brake/status"]
+    after = brake.t > 6.0
+    np.testing.assert_allclose(
+        brake["pressure_command"][after][:, 0], brake["demand_pressure"][after]
+    )
+
+
+def test_sigterm_to_runner_leaves_a_readable_bag(tmp_path):
+    out = tmp_path / "term"
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    try:
+        wait_for_sim_time(out, 3.0)
+        runner.send_signal(signal.SIGTERM)
+        _, stderr = runner.communicate(timeout=120)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    assert runner.returncode != 0
+    assert "interrupted" in stderr
+    bag = read_bag(out / "bag")
+    assert not bag.partial
+    state = truth(bag)
+    assert 3.0 <= state.t[-1] < 13.0
+    assert len(bag["/rail/brake/command"]) >= len(state) - 1

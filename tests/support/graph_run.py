@@ -1,0 +1,73 @@
+"""Run scenarios through the real node graph (run_scenario) for the graph tests."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from support.ros_env import REPO, executable, isolated_env
+
+SCENARIOS = REPO / "ros2_ws" / "src" / "rail_abs_sim" / "scenarios"
+GRAPH_DT = 0.01  # the graph runs the paper's stop at 100 Hz control (s)
+PROGRESS = re.compile(r"^progress: t=\s*([0-9.]+) s", re.MULTILINE)
+
+
+def runner_argv(scenario: str, out: Path, *extra: str) -> list[str]:
+    return [
+        str(executable("rail_abs_sim", "run_scenario")),
+        str(SCENARIOS / scenario),
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
+
+
+def run_graph(scenario: str, out: Path, *extra: str, timeout: float = 300.0):
+    """Run to the end; the CompletedProcess."""
+    env = isolated_env()
+    return subprocess.run(
+        runner_argv(scenario, out, "--domain-id", env["ROS_DOMAIN_ID"], *extra),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def start_graph(scenario: str, out: Path, *extra: str) -> subprocess.Popen[str]:
+    env = isolated_env()
+    return subprocess.Popen(
+        runner_argv(scenario, out, "--domain-id", env["ROS_DOMAIN_ID"], *extra),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def wait_for_sim_time(out: Path, t_sim: float, timeout: float = 120.0) -> None:
+    """Block until the plant's log shows a progress line at or past t_sim."""
+    log = out / "logs" / "plant.log"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists():
+            times = [float(m.group(1)) for m in PROGRESS.finditer(log.read_text())]
+            if times and max(times) >= t_sim:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"plant did not reach t = {t_sim} s within {timeout} s")
+
+
+def pid_of(out: Path, node: str) -> int:
+    return int(json.loads((out / "pids.json").read_text())[node])
+
+
+def kill(pid: int, sig: signal.Signals = signal.SIGKILL) -> None:
+    os.kill(pid, sig)
