@@ -163,3 +163,22 @@ def test_reads_a_bag_from_another_mcap_writer(tmp_path: Path) -> None:
     assert list(series["header.stamp"]) == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert series.t[0] == pytest.approx(1000.0)
     assert list(series["demand"]) == pytest.approx([0.0, 0.2, 0.4, 0.6, 0.8])
+
+
+def test_killed_recorder_no_metadata_and_cut_mcap(
+    synthetic_bag: BagFactory, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A recorder killed mid-run: no metadata.yaml, the MCAP ends inside a chunk."""
+    bag = _copy(synthetic_bag(SyntheticRun()), tmp_path)
+    (bag / "metadata.yaml").unlink()
+    _truncate_mid_chunk(bag, 2)
+    with pytest.raises(BagReadError, match=r"metadata\.yaml is missing"):
+        read_bag(bag)
+    data = read_bag(bag, partial=True)
+    assert data.partial and data.message_count > 0
+    assert report_main([str(bag), "--quiet", "--no-plots", "--out", str(tmp_path / "o")]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    assert (
+        report_main([str(bag), "--partial", "--quiet", "--no-plots", "--out", str(tmp_path / "o")])
+        == 0
+    )
