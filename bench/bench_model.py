@@ -99,7 +99,7 @@ def _load_state(plant: Plant, x: np.ndarray, t: float, k: int) -> None:
     plant.y[0], plant.yd[0], plant.psi[0], plant.psid[0] = (float(v) for v in x[2:6])
     plant.omega_l[0], plant.omega_r[0], plant.pressure[0] = (float(v) for v in x[6:9])
     plant.t, plant.k = t, k
-    plant._evaluate()  # noqa: SLF001 - refresh cached forces for controller_input
+    plant._evaluate()
 
 
 def breakdown(scenario, steps: int = 4000) -> dict[str, float]:
