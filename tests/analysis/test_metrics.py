@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from analysis_runs import SHORT, BagFactory
+from rosbags.highlevel import AnyReader
 
 from rail_abs_sim.analysis.metrics import (
     BRAKE,
@@ -21,7 +22,7 @@ from rail_abs_sim.analysis.metrics import (
     compute_metrics,
 )
 from rail_abs_sim.analysis.synthetic import FULL_PRESSURE, TIMING, TOPICS, SyntheticRun
-from rail_abs_sim.bag import read_bag
+from rail_abs_sim.bag import BagWriter, read_bag, typestore
 
 KINEMATIC = (TRUTH, DEMAND)  # enough topics for the stopping metrics: keeps the bags small
 
@@ -231,3 +232,35 @@ def test_wall_clock_timing(synthetic_bag: BagFactory, wall_latency: float, misse
     assert report.value("wall_latency_p50") == pytest.approx(wall_latency)
     assert report.value("wall_latency_p99") == pytest.approx(wall_latency)
     assert report.value("wall_deadline_misses") == misses
+
+
+def _namespaced_copy(source: Path, target: Path, namespaces: tuple[str, ...]) -> Path:
+    """Copy a bag with every topic under each namespace (raw CDR, bag times kept)."""
+    with AnyReader([source], default_typestore=typestore()) as reader, BagWriter(target) as bag:
+        for connection in reader.connections:
+            for namespace in namespaces:
+                bag.add_topic(f"{namespace}{connection.topic}", connection.msgtype)
+        for connection, t_ns, raw in reader.messages():
+            for namespace in namespaces:
+                bag.write_raw(f"{namespace}{connection.topic}", t_ns, raw)
+    return target
+
+
+def test_topics_under_a_namespace_are_found(short_bag: Path, tmp_path: Path) -> None:
+    bag = _namespaced_copy(short_bag, tmp_path / "ns", ("/train1",))
+    report = compute_metrics(read_bag(bag))
+    reference = compute_metrics(read_bag(short_bag))
+    for name in ("stopping_distance", "max_slip", "vent_cycles", "supervision_events"):
+        assert report.value(name) == reference.value(name), name
+    assert len(read_bag(bag, topics=[COMMAND])[COMMAND]) == SHORT.steps
+
+
+def test_two_namespaces_are_ambiguous(short_bag: Path, tmp_path: Path) -> None:
+    bag = _namespaced_copy(short_bag, tmp_path / "ns2", ("/a", "/b"))
+    report = compute_metrics(read_bag(bag))
+    assert report.value("stopping_distance") is None
+    assert "several namespaces (/a/rail/" in (report["max_slip"].reason or "")
+    one = compute_metrics(read_bag(bag, topics=[f"/a{topic}" for topic in TOPICS]))
+    assert one.value("stopping_distance") == compute_metrics(read_bag(short_bag)).value(
+        "stopping_distance"
+    )

@@ -165,7 +165,16 @@ class _Context:
         self._cache: dict[str, Any] = {}
 
     def topic(self, name: str) -> TopicSeries:
-        if name not in self.bag or len(self.bag[name]) == 0:
+        if name not in self.bag:
+            several = [t for t in self.bag.topics if t.endswith(name)]
+            if len(several) > 1:
+                listed = ", ".join(several)
+                raise MissingInputError(
+                    f"needs {name}, which is under several namespaces ({listed}); "
+                    "read one vehicle's topics with read_bag(path, topics=[...])"
+                )
+            raise MissingInputError(f"needs {name}, which the bag lacks or is empty")
+        if len(self.bag[name]) == 0:
             raise MissingInputError(f"needs {name}, which the bag lacks or is empty")
         return self.bag[name]
 

@@ -103,14 +103,26 @@ class BagData:
     def message_count(self) -> int:
         return sum(len(s) for s in self.series.values())
 
+    def resolve(self, topic: str) -> str | None:
+        """The bag's name for topic: itself, else the one topic under a namespace ending
+        with it ('/rail/truth/state' finds '/train1/rail/truth/state'); None if none or several."""
+        if topic in self.series:
+            return topic
+        matches = [name for name in self.series if _under_namespace(name, topic)]
+        return matches[0] if len(matches) == 1 else None
+
     def __contains__(self, topic: object) -> bool:
-        return topic in self.series
+        return isinstance(topic, str) and self.resolve(topic) is not None
 
     def __getitem__(self, topic: str) -> TopicSeries:
-        try:
-            return self.series[topic]
-        except KeyError:
-            raise TopicMissingError(topic, self.topics) from None
+        name = self.resolve(topic)
+        if name is None:
+            raise TopicMissingError(topic, self.topics)
+        return self.series[name]
+
+
+def _under_namespace(name: str, topic: str) -> bool:
+    return topic.startswith("/") and name.endswith(topic)
 
 
 def read_bag(
@@ -151,7 +163,7 @@ def _read_indexed(path: Path, wanted: frozenset[str] | None, progress: Progress 
         raise BagReadError(path, problem)
     try:
         with AnyReader([path], default_typestore=project_typestore()) as reader:
-            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            connections = [c for c in reader.connections if _wanted(c.topic, wanted)]
             msgtypes = {c.topic: c.msgtype for c in connections}
             stream = (
                 (conn.topic, t_ns, raw)
@@ -164,6 +176,11 @@ def _read_indexed(path: Path, wanted: frozenset[str] | None, progress: Progress 
     except Exception as err:  # rosbags, zstd and struct raise many types on corrupt input
         raise BagReadError(path, _describe(err)) from err
     return BagData(path, columns, msgtypes=msgtypes)
+
+
+def _wanted(topic: str, wanted: frozenset[str] | None) -> bool:
+    """Selected: no selection, or asked for by name or by name under a namespace."""
+    return wanted is None or topic in wanted or any(_under_namespace(topic, w) for w in wanted)
 
 
 def _precheck(path: Path) -> str | None:
@@ -249,7 +266,7 @@ def _take_record(
 ) -> None:
     if isinstance(record, Message):
         channel = channels.get(record.channel_id)
-        if channel is not None and (wanted is None or channel[0] in wanted):
+        if channel is not None and _wanted(channel[0], wanted):
             messages.append((channel[0], record.log_time, record.data))
     elif isinstance(record, Channel):
         schema = schemas.get(record.schema_id)
