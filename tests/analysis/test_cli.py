@@ -55,14 +55,17 @@ def test_compare_shows_side_by_side_and_differences(
     out = tmp_path / "cmp"
     assert compare_main([str(short_bag), str(locked), "--out", str(out), "--quiet"]) == 0
     table = capsys.readouterr().out
+    first, second = (f"{p.parent.name}/bag" for p in (short_bag, locked))
     header = table.splitlines()[0]
-    assert "1:bag" in header and "2:bag" in header and "2:bag - 1:bag" in header
+    assert first in header and f"{second} - {first}" in header
     lock_row = next(line for line in table.splitlines() if line.startswith("wheel_lock_events"))
     assert lock_row.split()[2:4] == ["0", "2"]
     distance_row = next(line for line in table.splitlines() if line.startswith("stopping_distance"))
     assert "+25.0%" in distance_row  # 62.5 m locked against 50 m
     document = json.loads((out / "comparison.json").read_text())
-    assert set(document) == {"1:bag", "2:bag"}
+    assert set(document) == {first, second}
+    assert compare_main([str(short_bag), str(short_bag), "--out", str(out), "--quiet"]) == 0
+    assert "1:bag" in capsys.readouterr().out
     assert sorted(p.name for p in out.glob("*.png")) == [
         "overlay_brake.png",
         "overlay_speed_slip.png",

@@ -180,10 +180,14 @@ def _label(path: Path) -> str:
 
 
 def _labels(paths: Sequence[Path]) -> list[str]:
+    """Short distinct labels: the bag names, else parent/name, else numbered names."""
     labels = [_label(p) for p in paths]
-    if len(set(labels)) < len(labels):
-        labels = [f"{i + 1}:{label}" for i, label in enumerate(labels)]
-    return labels
+    if len(set(labels)) == len(labels):
+        return labels
+    labels = [f"{p.resolve().parent.name}/{_label(p)}" for p in paths]
+    if len(set(labels)) == len(labels):
+        return labels
+    return [f"{i + 1}:{_label(p)}" for i, p in enumerate(paths)]
 
 
 def _print_written(paths: Sequence[Path]) -> None:

@@ -70,11 +70,10 @@ def _plot_speed_slip(
 def _plot_wheel_speed(
     axes: Axes, t: np.ndarray, truth: TopicSeries, colour: str, label: str
 ) -> None:
-    """Wheel speed as the train speed each axle would have at its omega: V * (1 - slip)."""
-    slip = axle_slip(truth)
-    v = np.asarray(truth["v"], dtype=float)
-    wheel = v[:, None] * (1 - np.clip(slip, 0.0, 1.0))
-    axes.plot(t, wheel[:, 0], color=colour, linestyle=":", label=f"{label}: wheel V(1-slip) axle 0")
+    """Wheel circumferential speed of axle 0, omega r = V (1 - creepage_x), mean of both wheels."""
+    creepage = (np.asarray(truth["creepage_x_left"]) + np.asarray(truth["creepage_x_right"])) / 2
+    wheel = np.asarray(truth["v"], dtype=float) * (1 - creepage[:, 0])
+    axes.plot(t, wheel, color=colour, linestyle=":", label=f"{label}: wheel speed axle 0")
 
 
 def _plot_brake(bags: Sequence[BagData], labels: Sequence[str], path: Path) -> bool:
