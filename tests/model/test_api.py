@@ -13,7 +13,8 @@ from rail_abs_controller.api import Controller, ControllerInput, ControllerOutpu
 from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel, SensorParams
-from rail_abs_sim.model.simulate import run
+from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.simulate import load_controller, run
 
 from .conftest import SCENARIOS, make_scenario
 
@@ -51,11 +52,16 @@ def test_shipped_scenarios_load_and_stop(path):
 
 
 def test_demand_profile_by_time_and_position():
-    scenario = make_scenario(driver={
-        "p_full_service": 3.0e5, "p_emergency": 4.5e5,
-        "steps": [{"time": 1.0, "demand": 0.5}, {"position": 100.0, "demand": 1.0,
-                                                  "emergency": True}],
-    })
+    scenario = make_scenario(
+        driver={
+            "p_full_service": 3.0e5,
+            "p_emergency": 4.5e5,
+            "steps": [
+                {"time": 1.0, "demand": 0.5},
+                {"position": 100.0, "demand": 1.0, "emergency": True},
+            ],
+        }
+    )
     assert scenario.demand_at(0.5, 0.0) == (0.0, False, 0.0)
     assert scenario.demand_at(1.5, 10.0) == (0.5, False, 1.5e5)
     assert scenario.demand_at(2.0, 150.0) == (1.0, True, 4.5e5)
@@ -86,8 +92,9 @@ def test_stop_is_clean_and_final():
 
 
 def test_independent_wheels_and_two_axles_run():
-    scenario = make_scenario(overrides={"solid_axle": False, "n_axles": 2},
-                             adhesion={"condition": "paper"})
+    scenario = make_scenario(
+        overrides={"solid_axle": False, "n_axles": 2}, adhesion={"condition": "paper"}
+    )
     result = run(scenario, None)
     assert result.end_reason == "stopped" and result.omega.shape[1] == 2
 
@@ -103,8 +110,9 @@ class _Recorder(Controller):
     def step(self, inp: ControllerInput) -> ControllerOutput:
         self.seen.append(inp)
         # answer with twice the demand: the default valve hook must clamp it
-        return ControllerOutput((2 * inp.demand_pressure,) * self.n_axles, (0,) * self.n_axles,
-                                inp.slip_resultant, True)
+        return ControllerOutput(
+            (2 * inp.demand_pressure,) * self.n_axles, (0,) * self.n_axles, inp.slip_resultant, True
+        )
 
 
 def test_runner_order_and_clamp():
@@ -131,8 +139,14 @@ def test_valve_hook_is_called_with_time_command_and_demand():
 
 
 def test_sensors_are_deterministic_quantised_and_drop_out():
-    params = SensorParams(noise_std=0.5, quantisation=0.25, dropout_probability=0.2, seed=7,
-                          ground_speed=True, accelerometer=True)
+    params = SensorParams(
+        noise_std=0.5,
+        quantisation=0.25,
+        dropout_probability=0.2,
+        seed=7,
+        ground_speed=True,
+        accelerometer=True,
+    )
     a, b = SensorModel(params, 2), SensorModel(params, 2)
     samples_a = [a.sample([50.0, 49.0], 20.0, -1.0) for _ in range(200)]
     samples_b = [b.sample([50.0, 49.0], 20.0, -1.0) for _ in range(200)]
@@ -149,3 +163,21 @@ def test_ideal_sensors_report_the_axle_speed():
     out = plant.step((1.0e5,))
     assert out.sensors.axle_speed == pytest.approx(out.truth.omega_left)
     assert out.sensors.valid == (True,) and not out.sensors.has_ground_speed
+
+
+def test_controller_by_name_or_path_and_unknown_name():
+    assert load_controller("bang_bang", 1).NAME == "bang_bang"
+    path = "rail_abs_controller.plugins.bang_bang:BangBang"
+    assert load_controller(path, 2, {"threshold": 0.2}).params["threshold"] == 0.2
+    with pytest.raises(ScenarioError, match=r"controller\.name"):
+        load_controller("no_such_controller", 1)
+
+
+def test_graph_rate_run_is_close_to_the_1_khz_run():
+    scenario = load_scenario(SCENARIOS / "paper.yaml")
+    fast = run(scenario)
+    graph_rate = run(scenario, dt=0.01)
+    print(f"paper at 1 kHz {fast.stopping_distance:.2f} m, at 100 Hz "
+          f"{graph_rate.stopping_distance:.2f} m")
+    assert graph_rate.end_reason == "stopped"
+    assert graph_rate.stopping_distance == pytest.approx(fast.stopping_distance, rel=0.05)

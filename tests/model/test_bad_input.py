@@ -20,10 +20,22 @@ from .conftest import BASE, make_scenario
 
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("m_wheelset", -1.0), ("m_wheelset", 0.0), ("I_y", math.nan), ("r0", math.inf),
-     ("conicity", 0.9), ("conicity", -0.01), ("delta0", 1.0), ("pad_mu", 1.5),
-     ("f11", 0.0), ("k_y", -5.0), ("n_axles", 0), ("tau_vent", 0.0), ("p_max", -1.0),
-     ("m_carried", "heavy")],
+    [
+        ("m_wheelset", -1.0),
+        ("m_wheelset", 0.0),
+        ("I_y", math.nan),
+        ("r0", math.inf),
+        ("conicity", 0.9),
+        ("conicity", -0.01),
+        ("delta0", 1.0),
+        ("pad_mu", 1.5),
+        ("f11", 0.0),
+        ("k_y", -5.0),
+        ("n_axles", 0),
+        ("tau_vent", 0.0),
+        ("p_max", -1.0),
+        ("m_carried", "heavy"),
+    ],
 )
 def test_bad_parameter_names_value_and_range(name, value):
     with pytest.raises(ParameterError) as err:
@@ -45,8 +57,9 @@ def test_unknown_preset_and_override():
         preset("paper", {"wheel_size": 1.0})
 
 
-@pytest.mark.parametrize(("field", "value"), [("mu0", 0.0), ("mu0", 1.5), ("kS", 2.0),
-                                              ("A", 0.0), ("B", -1.0)])
+@pytest.mark.parametrize(
+    ("field", "value"), [("mu0", 0.0), ("mu0", 1.5), ("kS", 2.0), ("A", 0.0), ("B", -1.0)]
+)
 def test_bad_adhesion_condition(field, value):
     values = {"mu0": 0.3, "kA": 0.5, "kS": 0.1, "A": 0.4, "B": 0.2, field: value}
     with pytest.raises(ParameterError, match=field):
@@ -60,8 +73,7 @@ def test_bad_sensor_settings():
         SensorParams(noise_std=-1.0)
 
 
-@pytest.mark.parametrize("bad", [[math.nan], [math.inf], [-math.inf], [1e5, 2e5], [], "abc",
-                                 None])
+@pytest.mark.parametrize("bad", [[math.nan], [math.inf], [-math.inf], [1e5, 2e5], [], "abc", None])
 def test_step_refuses_nan_inf_and_wrong_shape_without_integrating(bad):
     plant = Plant.from_scenario(make_scenario())
     before = plant.state_vector().copy()
@@ -107,27 +119,46 @@ def _doc(**changes):
         ({"vehicle__overrides": {"wheel": 1}}, "vehicle.overrides.wheel"),
         ({"track__segments": []}, "track.segments"),
         ({"track__segments__0": {"kind": "spiral", "length": 10}}, "track.segments[0].kind"),
-        ({"track__segments__0": {"kind": "curve", "length": 10, "radius": 300}},
-         "track.segments[0].direction"),
+        (
+            {"track__segments__0": {"kind": "curve", "length": 10, "radius": 300}},
+            "track.segments[0].direction",
+        ),
         ({"track__segments__0": {"kind": "straight", "length": -1}}, "track.segments[0].length"),
-        ({"track__segments__0": {"kind": "straight", "length": 10, "radius": 300,
-                                 "direction": "left"}}, "track.segments[0].kind"),
+        (
+            {
+                "track__segments__0": {
+                    "kind": "straight",
+                    "length": 10,
+                    "radius": 300,
+                    "direction": "left",
+                }
+            },
+            "track.segments[0].kind",
+        ),
         ({"adhesion__condition": "ice"}, "adhesion.condition"),
-        ({"adhesion__along_track": [{"from": 10, "to": 5, "condition": "low"}]},
-         "adhesion.along_track[0].to"),
-        ({"adhesion__conditions": {"x": {"mu0": 5, "kA": 1, "kS": 1, "A": 1, "B": 0}}},
-         "adhesion.conditions.x.mu0"),
+        (
+            {"adhesion__along_track": [{"from": 10, "to": 5, "condition": "low"}]},
+            "adhesion.along_track[0].to",
+        ),
+        (
+            {"adhesion__conditions": {"x": {"mu0": 5, "kA": 1, "kS": 1, "A": 1, "B": 0}}},
+            "adhesion.conditions.x.mu0",
+        ),
         ({"initial__speed": -3.0}, "initial.speed"),
         ({"initial__speed": math.nan}, "initial.speed"),
         ({"initial__lateral": "wobbly"}, "initial.lateral"),
         ({"driver__steps": []}, "driver.steps"),
         ({"driver__steps__0": {"time": 0, "position": 3, "demand": 1}}, "driver.steps[0]"),
         ({"driver__steps__0": {"time": 0, "demand": 1.5}}, "driver.steps[0].demand"),
-        ({"driver__steps__0": {"time": 0, "demand": 1, "emergency": "yes"}},
-         "driver.steps[0].emergency"),
+        (
+            {"driver__steps__0": {"time": 0, "demand": 1, "emergency": "yes"}},
+            "driver.steps[0].emergency",
+        ),
         ({"driver__p_emergency": "lots"}, "driver.p_emergency"),
-        ({"controller": {"name": "bang_bang", "params": {"threshold": "high"}}},
-         "controller.params.threshold"),
+        (
+            {"controller": {"name": "bang_bang", "params": {"threshold": "high"}}},
+            "controller.params.threshold",
+        ),
         ({"control__dt": 0.0}, "control.dt"),
         ({"control__max_substep": 0.5}, "control.max_substep"),
         ({"sensors": {"noise_std": -1}}, "sensors"),

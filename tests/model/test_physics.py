@@ -28,8 +28,9 @@ def test_pure_rolling_offset_is_20_1_mm_toward_the_outer_rail():
 def test_pure_rolling_line_has_no_longitudinal_creepage(kappa):
     V = 20.0
     y = creepage.pure_rolling_offset(P.r0, P.a, P.conicity, kappa)
-    slip = creepage.slip_velocities(V, kappa, y, 0.0, 0.0, 0.0, V / P.r0, V / P.r0, P.r0, P.a,
-                                    P.conicity, P.delta0)
+    slip = creepage.slip_velocities(
+        V, kappa, y, 0.0, 0.0, 0.0, V / P.r0, V / P.r0, P.r0, P.a, P.conicity, P.delta0
+    )
     c = creepage.creepages(slip, V)
     assert c.x_left == pytest.approx(0.0, abs=1e-12)
     assert c.x_right == pytest.approx(0.0, abs=1e-12)
@@ -38,14 +39,16 @@ def test_pure_rolling_line_has_no_longitudinal_creepage(kappa):
 
 @pytest.mark.parametrize("V", [1.0, 10.0, 30.0])
 def test_locked_wheel_has_creepage_one_on_straight_track(V):
-    slip = creepage.slip_velocities(V, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, P.r0, P.a, P.conicity,
-                                    P.delta0)
+    slip = creepage.slip_velocities(
+        V, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, P.r0, P.a, P.conicity, P.delta0
+    )
     c = creepage.creepages(slip, V)
     assert c.x_left == pytest.approx(1.0) and c.x_right == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("gx,gy,gsp", [(0.01, 0.0, 0.0), (0.0, 0.002, 0.0), (0.0, 0.0, 0.1),
-                                       (-0.003, 0.001, -0.05)])
+@pytest.mark.parametrize(
+    "gx,gy,gsp", [(0.01, 0.0, 0.0), (0.0, 0.002, 0.0), (0.0, 0.0, 0.1), (-0.003, 0.001, -0.05)]
+)
 def test_kalker_forces_oppose_the_creepage(gx, gy, gsp):
     fx, fy, mz = contact.kalker_linear(gx, gy, gsp, P.f11, P.f22, P.f23, P.f33)
     assert fx == pytest.approx(-P.f11 * gx)
@@ -69,7 +72,8 @@ def test_polach_small_creep_slope_and_bound(name):
     cond = CONDITIONS[name]
     mu_n = 2000.0
     assert contact.polach_factor(1e-6, mu_n, cond.kA, cond.kS) == pytest.approx(
-        0.5 * (cond.kA + cond.kS), rel=1e-6)
+        0.5 * (cond.kA + cond.kS), rel=1e-6
+    )
     for f_lin in np.geomspace(1.0, 1e9, 40):
         assert contact.polach_force(f_lin, mu_n, cond.kA, cond.kS) <= mu_n * (1 + 1e-12)
     # at very large creep Polach tends to mu N (2/pi) atan(kS eps) -> mu N
@@ -95,8 +99,9 @@ def test_projection_small_yaw():
 )
 def test_normal_forces_sum_to_the_axle_load_and_load_the_outer_wheel(kappa, cant):
     V = 20.0
-    n_l, n_r = normal.normal_forces(P.axle_load, P.axle_mass, P.cg_height, P.a, V, kappa, cant,
-                                    P.g, 0.0, 0.0, 0.0)
+    n_l, n_r = normal.normal_forces(
+        P.axle_load, P.axle_mass, P.cg_height, P.a, V, kappa, cant, P.g, 0.0, 0.0, 0.0
+    )
     assert n_l + n_r == pytest.approx(P.axle_load)
     u = normal.unbalanced_lateral_accel(V, kappa, cant, P.g)
     assert n_l - n_r == pytest.approx(P.axle_mass * u * P.cg_height / P.a)
@@ -107,8 +112,9 @@ def test_normal_forces_sum_to_the_axle_load_and_load_the_outer_wheel(kappa, cant
 def test_cant_balance_gives_equal_loads():
     V = 17.0
     cant = V * V / 300.0 / P.g
-    n_l, n_r = normal.normal_forces(P.axle_load, P.axle_mass, P.cg_height, P.a, V, -1 / 300,
-                                    cant, P.g, 0.0, 0.0, 0.0)
+    n_l, n_r = normal.normal_forces(
+        P.axle_load, P.axle_mass, P.cg_height, P.a, V, -1 / 300, cant, P.g, 0.0, 0.0, 0.0
+    )
     assert n_l == pytest.approx(n_r)
 
 
@@ -146,11 +152,13 @@ def test_dead_time_delays_by_whole_periods():
 
 
 def test_track_clothoid_curve_and_gradient():
-    track = Track([
-        Segment("straight", 100.0, gradient=0.01),
-        Segment("clothoid", 50.0, curvature=-1 / 300, cant=0.1),
-        Segment("curve", 200.0, curvature=-1 / 300, cant=0.1, gradient=-0.02),
-    ])
+    track = Track(
+        [
+            Segment("straight", 100.0, gradient=0.01),
+            Segment("clothoid", 50.0, curvature=-1 / 300, cant=0.1),
+            Segment("curve", 200.0, curvature=-1 / 300, cant=0.1, gradient=-0.02),
+        ]
+    )
     assert track.at(50.0)[:3] == (0.0, 0.0, 0.01)
     kappa, cant, _, dk, dc = track.at(125.0)
     assert kappa == pytest.approx(-0.5 / 300) and cant == pytest.approx(0.05)
@@ -198,26 +206,41 @@ def test_params_defaults_are_table_1():
 @pytest.mark.parametrize("law", ["polach", "she", "linear"])
 @pytest.mark.parametrize(
     "state",
-    [(20.0, -1 / 300, 0.1, 0.01, 0.02, 0.001, 0.01, 45.0, 44.0),
-     (5.0, 1 / 500, 0.05, -0.004, -0.01, -0.002, 0.0, 0.0, 0.0),
-     (30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 70.0, 71.0)],
+    [
+        (20.0, -1 / 300, 0.1, 0.01, 0.02, 0.001, 0.01, 45.0, 44.0),
+        (5.0, 1 / 500, 0.05, -0.004, -0.01, -0.002, 0.0, 0.0, 0.0),
+        (30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 70.0, 71.0),
+    ],
 )
 def test_inlined_wheelset_forces_match_the_readable_modules(law, state):
     V, kappa, cant, y, yd, psi, psid, wl, wr = state
     p = P.replace(saturation=law)
     cond = CONDITIONS["wet"]
     f = wheelset_forces(p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, 100.0)
-    slip = creepage.slip_velocities(V, kappa, y, yd, psi, psid, wl, wr, p.r0, p.a, p.conicity,
-                                    p.delta0)
+    slip = creepage.slip_velocities(
+        V, kappa, y, yd, psi, psid, wl, wr, p.r0, p.a, p.conicity, p.delta0
+    )
     c = creepage.creepages(slip, V)
-    n_l, n_r = normal.normal_forces(p.axle_load + 100.0, p.axle_mass, p.cg_height, p.a, V, kappa,
-                                    cant, p.g, p.I_y, 0.5 * (wl + wr), psid)
+    n_l, n_r = normal.normal_forces(
+        p.axle_load + 100.0,
+        p.axle_mass,
+        p.cg_height,
+        p.a,
+        V,
+        kappa,
+        cant,
+        p.g,
+        p.I_y,
+        0.5 * (wl + wr),
+        psid,
+    )
     assert (f.n_l, f.n_r) == pytest.approx((n_l, n_r))
     sides = (("l", c.x_left, c.spin_left, n_l), ("r", c.x_right, c.spin_right, n_r))
     for side, gx, gsp, n in sides:
         w = math.hypot(gx * V, c.y * V)
-        ref = contact.creep_force(law, gx, c.y, gsp, n, cond.mu(w), p.f11, p.f22, p.f23, p.f33,
-                                  cond.kA, cond.kS)
+        ref = contact.creep_force(
+            law, gx, c.y, gsp, n, cond.mu(w), p.f11, p.f22, p.f23, p.f33, cond.kA, cond.kS
+        )
         assert getattr(f, f"fx_{side}") == pytest.approx(ref.x, abs=1e-9)
         assert getattr(f, f"fy_{side}") == pytest.approx(ref.y, abs=1e-9)
         assert getattr(f, f"mz_{side}") == pytest.approx(ref.mz, abs=1e-9)

@@ -13,8 +13,7 @@ from rail_abs_sim.model.plant import Plant
 
 from .conftest import make_scenario
 
-SETTINGS = settings(max_examples=25, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite
@@ -36,8 +35,13 @@ def braking_case(draw):
     }
     mu0 = draw(st.floats(0.03, 0.6))
     k_a = draw(st.floats(0.05, 1.0))
-    condition = {"mu0": mu0, "kA": k_a, "kS": draw(st.floats(0.0, 1.0)) * k_a,
-                 "A": draw(st.floats(0.1, 1.0)), "B": draw(st.floats(0.0, 1.0))}
+    condition = {
+        "mu0": mu0,
+        "kA": k_a,
+        "kS": draw(st.floats(0.0, 1.0)) * k_a,
+        "A": draw(st.floats(0.1, 1.0)),
+        "B": draw(st.floats(0.0, 1.0)),
+    }
     pressure = draw(st.floats(0.0, 5.0e5))
     speed = draw(st.floats(0.5, 40.0))
     return overrides, condition, pressure, speed

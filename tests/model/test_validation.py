@@ -103,8 +103,10 @@ def test_v2_steady_curving_linear_and_force_based_agree():
     params = P.replace(saturation="linear")
     y_lin, psi_lin = lateral.steady_state(params, V, kappa, cant)
     y_force, psi_force = _steady_curving(params, V, kappa, cant)
-    print(f"V2 steady: y {y_lin * 1e3:.4f} vs {y_force * 1e3:.4f} mm, "
-          f"psi {psi_lin * 1e3:.4f} vs {psi_force * 1e3:.4f} mrad")
+    print(
+        f"V2 steady: y {y_lin * 1e3:.4f} vs {y_force * 1e3:.4f} mm, "
+        f"psi {psi_lin * 1e3:.4f} vs {psi_force * 1e3:.4f} mrad"
+    )
     assert y_force == pytest.approx(y_lin, rel=0.01)
     assert psi_force == pytest.approx(psi_lin, rel=0.01)
 
@@ -112,10 +114,19 @@ def test_v2_steady_curving_linear_and_force_based_agree():
 def _service_scenario(pressure, **kw):
     return make_scenario(
         adhesion={"condition": kw.pop("condition", "constant")},
-        overrides={"tau_fill": 1e-4, "tau_vent": 1e-4, "rate_fill": math.inf,
-                   "rate_vent": math.inf, "dead_time": 0.0, **kw.pop("overrides", {})},
-        driver={"p_full_service": pressure, "p_emergency": pressure,
-                "steps": [{"time": 0.0, "demand": 1.0, "emergency": False}]},
+        overrides={
+            "tau_fill": 1e-4,
+            "tau_vent": 1e-4,
+            "rate_fill": math.inf,
+            "rate_vent": math.inf,
+            "dead_time": 0.0,
+            **kw.pop("overrides", {}),
+        },
+        driver={
+            "p_full_service": pressure,
+            "p_emergency": pressure,
+            "steps": [{"time": 0.0, "demand": 1.0, "emergency": False}],
+        },
         **kw,
     )
 
@@ -130,9 +141,11 @@ def test_v3_unsaturated_stop_matches_the_closed_form():
     distance = V0 * V0 / (2 * decel)
     mid = (result.t > 1.0) & (result.v > 1.0)
     measured = -np.mean(result.acceleration[mid])
-    print(f"V3: deceleration {measured:.5f} vs {decel:.5f} m/s^2; distance "
-          f"{result.stopping_distance:.3f} vs {distance:.3f} m; max creepage "
-          f"{result.creepage_x.max():.2e}")
+    print(
+        f"V3: deceleration {measured:.5f} vs {decel:.5f} m/s^2; distance "
+        f"{result.stopping_distance:.3f} vs {distance:.3f} m; max creepage "
+        f"{result.creepage_x.max():.2e}"
+    )
     assert result.end_reason == "stopped"
     assert result.creepage_x.max() < 0.01  # unsaturated
     assert measured == pytest.approx(decel, rel=0.005)
@@ -142,8 +155,9 @@ def test_v3_unsaturated_stop_matches_the_closed_form():
 
 @pytest.mark.parametrize("law", ["polach", "she"])
 def test_v4_locked_wheel_decelerates_at_mu_of_v(law):
-    scenario = _service_scenario(5.0e5, condition="wet", overrides={"saturation": law},
-                                 initial={"speed": 25.0})
+    scenario = _service_scenario(
+        5.0e5, condition="wet", overrides={"saturation": law}, initial={"speed": 25.0}
+    )
     plant = Plant.from_scenario(scenario)
     cond = scenario.adhesion().at(0.0, 0.0)
     worst, locked_seen = 0.0, 0
@@ -176,8 +190,13 @@ def test_v5_energy_balance_on_a_gradient_with_abs():
         f = plant.forces[0]
         brake_p = plant.pressure[0] * p.brake_gain * plant.omega_l[0]
         v = max(plant.V, 0.0)
-        creep = -v * (f.fx_l * f.gx_l + f.fx_r * f.gx_r + (f.fy_l + f.fy_r) * f.gy
-                      + f.mz_l * f.gsp_l + f.mz_r * f.gsp_r)
+        creep = -v * (
+            f.fx_l * f.gx_l
+            + f.fx_r * f.gx_r
+            + (f.fy_l + f.fy_r) * f.gy
+            + f.mz_l * f.gsp_l
+            + f.mz_r * f.gsp_r
+        )
         return brake_p, creep
 
     w_brake = w_creep = 0.0
@@ -192,8 +211,10 @@ def test_v5_energy_balance_on_a_gradient_with_abs():
         last = now
     potential = p.vehicle_mass * p.g * math.sin(theta) * (plant.s - s0)
     balance = (w_brake + w_creep + potential) / ke0
-    print(f"V5: KE {ke0:.0f} J; brake {w_brake:.0f}, creep {w_creep:.0f}, potential "
-          f"{potential:.0f} J; (sum)/KE = {balance:.5f}")
+    print(
+        f"V5: KE {ke0:.0f} J; brake {w_brake:.0f}, creep {w_creep:.0f}, potential "
+        f"{potential:.0f} J; (sum)/KE = {balance:.5f}"
+    )
     assert w_creep > 0.05 * ke0  # the ABS run really slides
     assert balance == pytest.approx(1.0, abs=0.005)
 
@@ -203,8 +224,10 @@ def test_v6_halving_the_step_changes_the_stopping_distance_by_less_than_0_1_perc
     coarse = run(scenario, max_substep=0.001)
     fine = run(scenario, max_substep=0.0005)
     change = abs(coarse.stopping_distance / fine.stopping_distance - 1.0)
-    print(f"V6: {coarse.stopping_distance:.3f} m (h = 1 ms) vs {fine.stopping_distance:.3f} m "
-          f"(h = 0.5 ms): {change * 100:.4f} %")
+    print(
+        f"V6: {coarse.stopping_distance:.3f} m (h = 1 ms) vs {fine.stopping_distance:.3f} m "
+        f"(h = 0.5 ms): {change * 100:.4f} %"
+    )
     assert change < 0.001
 
 
@@ -224,12 +247,14 @@ def test_v7_slip_rises_to_0_18_and_holds_with_ripple(paper_run):
     r = paper_run
     slip = r.slip_resultant[:, 0]
     first = int(np.argmax(slip > 0.17))
-    peak = slip[first:first + 500].max()  # the first overshoot, within 0.5 s
+    peak = slip[first : first + 500].max()  # the first overshoot, within 0.5 s
     held = (r.t > r.t[first] + 0.5) & (r.v > 5.0)  # above 18 km/h the ripple is steady
     vents = np.count_nonzero(np.diff((r.command[held, 0] == 0).astype(int)) == 1)
-    print(f"V7: slip first > 0.17 at t = {r.t[first]:.2f} s (v = {r.v[first] * 3.6:.1f} km/h), "
-          f"first peak {peak:.3f}; held in [{slip[held].min():.3f}, {slip[held].max():.3f}] "
-          f"mean {slip[held].mean():.3f} with {vents} vent cycles while v > 18 km/h")
+    print(
+        f"V7: slip first > 0.17 at t = {r.t[first]:.2f} s (v = {r.v[first] * 3.6:.1f} km/h), "
+        f"first peak {peak:.3f}; held in [{slip[held].min():.3f}, {slip[held].max():.3f}] "
+        f"mean {slip[held].mean():.3f} with {vents} vent cycles while v > 18 km/h"
+    )
     assert peak == pytest.approx(0.18, abs=0.02)
     assert slip[held].min() > 0.05 and slip[held].max() < 0.21
     assert 0.12 < slip[held].mean() < 0.19
@@ -239,8 +264,10 @@ def test_v7_slip_rises_to_0_18_and_holds_with_ripple(paper_run):
 def test_v7_wheel_at_rest_at_13_to_14_s(paper_run):
     r = paper_run
     v_at_rest = np.interp(r.wheel_rest_time, r.t, r.v)
-    print(f"V7: wheel at rest at {r.wheel_rest_time:.3f} s with v = {v_at_rest * 3.6:.2f} km/h; "
-          f"vehicle at rest at {r.stopping_time:.3f} s after {r.stopping_distance:.1f} m")
+    print(
+        f"V7: wheel at rest at {r.wheel_rest_time:.3f} s with v = {v_at_rest * 3.6:.2f} km/h; "
+        f"vehicle at rest at {r.stopping_time:.3f} s after {r.stopping_distance:.1f} m"
+    )
     assert 13.0 <= r.wheel_rest_time <= 14.0
     assert r.end_reason == "stopped"
     assert r.stopping_time - r.wheel_rest_time < 1.0
@@ -251,7 +278,9 @@ def test_abs_off_locks_and_stops_longer_than_bang_bang_on_wet():
     on = run(scenario)
     off = run(scenario, None)
     locked_fast = np.any((off.omega[:, 0] == 0.0) & (off.v > 5.0))
-    print(f"wet: ABS on {on.stopping_distance:.1f} m in {on.stopping_time:.2f} s; ABS off "
-          f"{off.stopping_distance:.1f} m in {off.stopping_time:.2f} s")
+    print(
+        f"wet: ABS on {on.stopping_distance:.1f} m in {on.stopping_time:.2f} s; ABS off "
+        f"{off.stopping_distance:.1f} m in {off.stopping_time:.2f} s"
+    )
     assert locked_fast
     assert off.stopping_distance > on.stopping_distance

@@ -8,17 +8,17 @@ supervisor can be inserted as `valve=`.
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from importlib.metadata import entry_points
 from typing import Any
 
 import numpy as np
 
+from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import ControllerInput
+from rail_abs_controller.errors import PluginNotFoundError
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.params import VehicleParams
 from rail_abs_sim.model.plant import Plant
@@ -36,7 +36,10 @@ class _FromScenario:
 
 FROM_SCENARIO: Any = _FromScenario()
 
-_BUILTIN_PLUGINS = {"bang_bang": "rail_abs_controller.plugins.bang_bang:BangBang"}
+_BUILTIN_PLUGINS = {
+    "bang_bang": "rail_abs_controller.plugins.bang_bang:BangBang",
+    "rule_based": "rail_abs_controller.plugins.rule_based:RuleBased",
+}
 
 
 def clamp_to_demand(
@@ -76,22 +79,14 @@ class RunResult:
 
 
 def load_controller(name: str, n_axles: int, params: dict[str, float] | None = None) -> Any:
-    """Instantiate a controller plugin by name: the entry-point group, then the built-ins."""
-    cls = None
+    """Instantiate a controller plugin: entry-point name or `module:Class` (plugin_loader), then
+    the shipped plugins by module path when the package is not installed (source tree)."""
     try:
-        for ep in entry_points(group="rail_abs_controller.plugins"):
-            if ep.name == name:
-                cls = ep.load()
-                break
-    except Exception:
-        cls = None
-    if cls is None and name in _BUILTIN_PLUGINS:
-        module, attr = _BUILTIN_PLUGINS[name].split(":")
-        cls = getattr(importlib.import_module(module), attr)
-    if cls is None:
-        raise ScenarioError(
-            "controller.name", name, f"an installed plugin, e.g. {sorted(_BUILTIN_PLUGINS)}"
-        )
+        cls = plugin_loader.load(name)
+    except PluginNotFoundError as err:
+        if name not in _BUILTIN_PLUGINS:
+            raise ScenarioError("controller.name", name, str(err)) from err
+        cls = plugin_loader.load(_BUILTIN_PLUGINS[name])
     return cls(n_axles, params or {})
 
 
