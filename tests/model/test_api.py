@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from rail_abs_controller.api import Controller, ControllerInput, ControllerOutput, ParamSpec
+from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel, SensorParams
-from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.simulate import load_controller, run
 
 from .conftest import SCENARIOS, make_scenario
