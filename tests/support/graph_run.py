@@ -28,9 +28,11 @@ def runner_argv(scenario: str, out: Path, *extra: str) -> list[str]:
     ]
 
 
-def run_graph(scenario: str, out: Path, *extra: str, timeout: float = 300.0):
-    """Run to the end; the CompletedProcess."""
-    env = isolated_env()
+def run_graph(
+    scenario: str, out: Path, *extra: str, timeout: float = 300.0, env_extra: dict | None = None
+):
+    """Run to the end; the CompletedProcess. scenario: a shipped file's name, or a path."""
+    env = {**isolated_env(), **(env_extra or {})}
     return subprocess.run(
         runner_argv(scenario, out, "--domain-id", env["ROS_DOMAIN_ID"], *extra),
         env=env,

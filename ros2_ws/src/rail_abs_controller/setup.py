@@ -23,6 +23,7 @@ setup(
         ],
         "rail_abs_controller.plugins": [
             "bang_bang = rail_abs_controller.plugins.bang_bang:BangBang",
+            "rule_based = rail_abs_controller.plugins.rule_based:RuleBased",
         ],
     },
 )

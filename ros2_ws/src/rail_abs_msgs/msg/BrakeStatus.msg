@@ -5,13 +5,13 @@ uint8 SUPERVISION_STALE = 1       # valve back to demand because the command is 
 uint8 SUPERVISION_VENT_TIMEOUT = 2  # valve back to demand because of the vent timer
 
 std_msgs/Header header            # stamp: simulated time t_k
-float64 demand_pressure           # the driver's demanded cylinder pressure (Pa)
+float64 demand_pressure           # driver's demanded cylinder pressure over the period ending at t_k (Pa)
 float64[] pressure                # brake-cylinder pressure per axle (Pa)
-float64[] pressure_command        # pressure command at the valve after supervision (Pa)
+float64[] pressure_command        # valve command after supervision, over the period ending at t_k (Pa)
 float64[] torque                  # brake torque per axle (N m)
 float64[] vent_time               # time the axle has been venting continuously (s)
 uint8[] supervision               # per axle, one of SUPERVISION_* (-)
-SupervisionEvent[] events         # events raised at this step
+SupervisionEvent[] events         # events raised when the valves were set for that period
 uint32 commands_rejected          # commands refused since the start (-)
 uint32 commands_clamped           # commands clamped since the start (-)
 uint32 commands_stale             # steps run on a stale command since the start (-)

@@ -31,6 +31,8 @@ from typing import IO, Any
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
+from rail_abs_controller import plugin_loader
+from rail_abs_controller.errors import ControllerError
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.scenario import Scenario, load_scenario
 from rail_abs_sim.run_report import write_run_report
@@ -213,6 +215,18 @@ def controller_parameters(scenario: Scenario) -> dict[str, Any]:
     return params
 
 
+def check_controller(scenario: Scenario) -> None:
+    """Refuse an unknown plugin or bad plugin parameters before any process starts."""
+    if scenario.controller is None:
+        return
+    try:
+        cls = plugin_loader.load(scenario.controller)
+        cls(scenario.params.n_axles, dict(scenario.controller_params))
+    except ControllerError as exc:
+        msg = f"scenario field controller: {exc}"
+        raise ControllerError(msg) from exc
+
+
 def isolated_env(domain_id: int | None) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 1 + os.getpid() % 100)
@@ -264,7 +278,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
-    except (ScenarioError, OSError) as exc:
+        check_controller(scenario)
+    except (ScenarioError, ControllerError, OSError) as exc:
         print(f"run_scenario: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     if args.domain_id is not None and not 0 <= args.domain_id <= 101:
