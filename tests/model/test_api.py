@@ -11,6 +11,7 @@ import pytest
 
 from rail_abs_controller.api import Controller, ControllerInput, ControllerOutput, ParamSpec
 from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.params import load_params, preset
 from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel, SensorParams
@@ -181,3 +182,17 @@ def test_graph_rate_run_is_close_to_the_1_khz_run():
           f"{graph_rate.stopping_distance:.2f} m")
     assert graph_rate.end_reason == "stopped"
     assert graph_rate.stopping_distance == pytest.approx(fast.stopping_distance, rel=0.05)
+
+
+def test_run_from_rest_ends_at_once():
+    result = run(make_scenario(initial={"speed": 0.0}))
+    assert result.end_reason == "stopped" and result.steps == 0 and result.stopping_distance == 0.0
+
+
+def test_params_from_yaml_and_lrv_preset(tmp_path):
+    path = tmp_path / "vehicle.yaml"
+    path.write_text("preset: lrv\noverrides:\n  pad_mu: 0.4\n")
+    params = load_params(path)
+    assert params.name == "lrv" and params.pad_mu == 0.4 and params.n_axles == 2
+    assert 9000.0 < params.axle_mass < 11000.0  # about 10 t per axle
+    assert preset("lrv").f11 == pytest.approx(4 * preset("paper").f11)

@@ -384,6 +384,7 @@ class Plant:
         self.V = scenario.v0
         self.V_dot = 0.0
         self.stopped = scenario.v0 == 0.0
+        self.stop_time = 0.0 if self.stopped else math.nan  # when the vehicle came to rest (s)
         n = self.n_axles
         self.y, self.yd, self.psi, self.psid = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
         self.pressure = [0.0] * n
