@@ -9,9 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from analysis_runs import BagFactory
 from mcap.reader import make_reader
 
-from rail_abs_sim.analysis.synthetic import TOPICS
+from rail_abs_sim.analysis.synthetic import TOPICS, SyntheticRun
 from rail_abs_sim.bag import (
     BagExistsError,
     BagWriteError,
@@ -386,3 +387,17 @@ def test_changing_axle_count_gives_one_object_per_row(tmp_path: Path) -> None:
     speeds = read_bag(tmp_path / "bag")["/s"]["axle_speed"]
     assert speeds.dtype == object
     assert [len(row) for row in speeds] == [3, 3, 3, 2, 2, 2]
+
+
+@pytest.mark.parametrize("n_axles", [1, 2])
+def test_fast_path_on_synthetic_runs(
+    synthetic_bag: BagFactory, n_axles: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """One wheelset (the paper's case) must still give [n_msgs, 1] arrays."""
+    bag = synthetic_bag(SyntheticRun(duration=3.0, n_axles=n_axles, events=((1.0, 1, 0, 0.5),)))
+    fast = read_bag(bag)
+    assert fast["/rail/truth/state"]["omega_left"].shape == (300, n_axles)
+    monkeypatch.setattr(reader_module, "decode_group", lambda *_: None)
+    slow = read_bag(bag)
+    for topic in slow.topics:
+        _assert_same_columns(fast[topic], slow[topic])

@@ -163,11 +163,12 @@ def decode_group(
     return {name: array for slot in walker.slots for name, array in _extract(payload, slot)}
 
 
-def _column(payload: np.ndarray, offset: int, dtype: str, count: int = 1) -> np.ndarray:
-    width = np.dtype(dtype).itemsize * count
+def _column(payload: np.ndarray, offset: int, dtype: str, count: int | None = None) -> np.ndarray:
+    """One scalar per row (count None), else `count` elements per row as [rows, count]."""
+    width = np.dtype(dtype).itemsize * (count or 1)
     block = np.ascontiguousarray(payload[:, offset : offset + width])
     values = block.view(dtype)
-    return values.reshape(len(payload)) if count == 1 else values.reshape(len(payload), count)
+    return values.reshape(len(payload)) if count is None else values.reshape(len(payload), count)
 
 
 def _extract(payload: np.ndarray, slot: _Slot) -> list[tuple[str, np.ndarray]]:
