@@ -63,7 +63,9 @@ def test_compare_shows_side_by_side_and_differences(
     distance_row = next(line for line in table.splitlines() if line.startswith("stopping_distance"))
     assert "+25.0%" in distance_row  # 62.5 m locked against 50 m
     document = json.loads((out / "comparison.json").read_text())
-    assert set(document) == {first, second}
+    assert set(document["bags"]) == {first, second} and document["reference"] == first
+    assert document["differences"]["wheel_lock_events"] == {second: 2}
+    assert document["differences"]["stopping_distance"][second] == pytest.approx(12.5, abs=1e-3)
     assert compare_main([str(short_bag), str(short_bag), "--out", str(out), "--quiet"]) == 0
     assert "1:bag" in capsys.readouterr().out
     assert sorted(p.name for p in out.glob("*.png")) == [

@@ -135,7 +135,11 @@ def _compare(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     print(format_comparison(reports, labels))
     json_path = out / "comparison.json"
-    document = {label: report.to_dict() for label, report in zip(labels, reports, strict=True)}
+    document = {
+        "reference": labels[0],
+        "bags": {label: report.to_dict() for label, report in zip(labels, reports, strict=True)},
+        "differences": comparison_differences(reports, labels),
+    }
     json_path.write_text(json.dumps(document, indent=2) + "\n", "utf-8")
     written = [json_path, *_plots(bags, labels, out, args, "overlay_")]
     _print_written(written)
@@ -228,6 +232,20 @@ def format_comparison(reports: Sequence[MetricsReport], labels: Sequence[str]) -
         diffs = [_difference(first, m) for m in metrics[1:]]
         rows.append((first.name, first.unit, *values, *diffs))
     return _table(rows)
+
+
+def comparison_differences(
+    reports: Sequence[MetricsReport], labels: Sequence[str]
+) -> dict[str, dict[str, float | None]]:
+    """Per metric, each later bag's value minus the first bag's (None where either is None)."""
+    differences: dict[str, dict[str, float | None]] = {}
+    for index, first in enumerate(reports[0].metrics):
+        row: dict[str, float | None] = {}
+        for label, report in zip(labels[1:], reports[1:], strict=True):
+            other = report.metrics[index].value
+            row[label] = None if first.value is None or other is None else other - first.value
+        differences[first.name] = row
+    return differences
 
 
 def _difference(reference: Metric, other: Metric) -> str:
