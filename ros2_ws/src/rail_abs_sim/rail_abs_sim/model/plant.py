@@ -683,6 +683,13 @@ class Plant:
             self._sample = self._take_sample()
         return self._sample
 
+    def measured_axle_speed(self, omega: tuple[float, ...] | None = None) -> tuple[float, ...]:
+        """The sensor's axle speeds at t_k; `omega` (the true axle speeds) saves a recomputation
+        when the sensors are ideal."""
+        if self._sample is None and self._sensors.ideal:
+            return omega if omega is not None else tuple(self.axle_omega())
+        return self.sensor_sample.axle_speed
+
     @property
     def forces(self) -> list[WheelsetForces]:
         """Contact-model quantities per wheelset at the present state."""

@@ -127,32 +127,33 @@ def run(
     s_start_brake = math.nan
     rest_since = math.nan
     end_reason = ""
+    stop_speed, distance = end.stop_speed, end.distance
     wall0 = time.perf_counter()
     for _ in range(max_steps + 1):
         t, s, V = plant.t, plant.s, plant.V
-        _, _, demand_p = scenario.demand_at(t, s)
+        demand_p = scenario.demand_at(t, s)[2]
         if demand_p > 0.0 and math.isnan(t_start_brake):
             t_start_brake, s_start_brake = t, s
-        omega = plant.axle_omega()
-        cx, cy, cres = _axle_creepages(plant)
+        omega = tuple(plant.axle_omega())
+        creep = _axle_creepages(plant)
         if plant.stopped:
             rest_since = plant.stop_time if math.isnan(rest_since) else rest_since
-        elif max(plant.omega_l + plant.omega_r) <= 0.0:
+        elif max(omega) <= 0.0:
             rest_since = t if math.isnan(rest_since) else rest_since
         else:
             rest_since = math.nan
-        reason = _end_reason(plant, scenario)
+        reason = _end_reason(plant, stop_speed, distance, scenario.s0)
         done = bool(reason) or plant.k >= max_steps
         if done:
             valve_cmd: tuple[float, ...] = tuple(plant.command)
         elif controller is None:
             valve_cmd = tuple(hook(t, (demand_p,) * n, demand_p))
         else:
-            answer = controller.step(controller_input(plant, demand_p, (cx, cy, cres))).pressure
+            answer = controller.step(controller_input(plant, demand_p, creep, omega)).pressure
             valve_cmd = tuple(hook(t, tuple(answer), demand_p))
         if record:
-            rows.append((t, s, V, plant.V_dot, omega, cx, cy, cres, tuple(plant.pressure),
-                         valve_cmd, demand_p, tuple(plant.y), tuple(plant.psi)))  # fmt: skip
+            rows.append((t, s, V, plant.V_dot, omega, *creep, tuple(plant.pressure), valve_cmd,
+                         demand_p, tuple(plant.y), tuple(plant.psi)))  # fmt: skip
         if done:
             end_reason = reason or "time_limit"
             break
@@ -176,9 +177,14 @@ def controller_input(
     plant: Plant,
     demand_pressure: float,
     creep: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None,
+    omega: tuple[float, ...] | None = None,
 ) -> ControllerInput:
-    """The ControllerInput of the plant's present state k (creepages: the larger wheel)."""
+    """The ControllerInput of the plant's present state k (creepages: the larger wheel).
+
+    creep and omega may be passed when the caller has them already (_axle_creepages, axle_omega).
+    """
     cx, cy, cres = creep or _axle_creepages(plant)
+    omega = omega if omega is not None else tuple(plant.axle_omega())
     return ControllerInput(
         t=plant.t,
         step=plant.k,
@@ -186,8 +192,8 @@ def controller_input(
         acceleration=plant.V_dot,
         demand_pressure=demand_pressure,
         wheel_radius=plant.params.r0,
-        omega=tuple(plant.axle_omega()),
-        axle_speed_measured=plant.sensor_sample.axle_speed,
+        omega=omega,
+        axle_speed_measured=plant.measured_axle_speed(omega),
         creepage_x=cx,
         creepage_y=cy,
         slip_resultant=cres,
@@ -208,13 +214,12 @@ def _axle_creepages(plant: Plant) -> tuple[tuple[float, ...], tuple[float, ...],
     return tuple(cx), tuple(cy), tuple(cres)
 
 
-def _end_reason(plant: Plant, scenario: Scenario) -> str:
-    end = scenario.end
+def _end_reason(plant: Plant, stop_speed: float, distance: float | None, s0: float) -> str:
     if plant.stopped:
         return "stopped"
-    if end.stop_speed > 0.0 and end.stop_speed >= plant.V:
+    if stop_speed > 0.0 and plant.V <= stop_speed:  # noqa: SIM300
         return "stop_speed"
-    if end.distance is not None and plant.s - scenario.s0 >= end.distance:
+    if distance is not None and plant.s - s0 >= distance:
         return "distance"
     return ""
 
