@@ -264,3 +264,15 @@ def test_two_namespaces_are_ambiguous(short_bag: Path, tmp_path: Path) -> None:
     assert one.value("stopping_distance") == compute_metrics(read_bag(short_bag)).value(
         "stopping_distance"
     )
+
+
+def test_a_field_the_bag_lacks_gives_a_reason(short_bag: Path) -> None:
+    """An older message definition without a field: that metric says so, the rest computes."""
+    data = read_bag(short_bag)
+    truth = data[TRUTH]
+    fields = {k: v for k, v in truth.fields.items() if k != "mu_available_left"}
+    series = dict(data.series, **{TRUTH: replace(truth, fields=fields)})
+    report = compute_metrics(replace(data, series=series))
+    assert report.value("adhesion_utilisation") is None
+    assert "no field 'mu_available_left'" in (report["adhesion_utilisation"].reason or "")
+    assert report.value("stopping_distance") == pytest.approx(50.0, abs=1e-3)

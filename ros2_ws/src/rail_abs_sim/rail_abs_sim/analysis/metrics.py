@@ -237,6 +237,9 @@ def _metric(
         value = compute()
     except MissingInputError as err:
         return Metric(name, None, unit, definition, str(err))
+    except (KeyError, IndexError, TypeError, ValueError) as err:  # unexpected bag contents
+        detail = err.args[0] if isinstance(err, KeyError) and err.args else err
+        return Metric(name, None, unit, definition, f"cannot compute: {detail}")
     if value is None:
         return Metric(name, None, unit, definition, "not reached in the run")
     if isinstance(value, float | np.floating):
@@ -349,6 +352,8 @@ def stopping_metrics(c: _Context) -> list[Metric]:
 
     def peak_decel() -> float:
         mask = in_window(c, c.truth_time())
+        if not mask.any():
+            raise MissingInputError("no TruthState sample in the braking window")
         return float(np.max(-np.asarray(c.topic(TRUTH)["acceleration"])[mask]))
 
     return [
