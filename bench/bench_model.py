@@ -49,8 +49,13 @@ def cpu_model() -> str:
 
 
 def best_run(scenario, repeat: int, max_substep: float):
-    results = [run(scenario, max_substep=max_substep, record=False) for _ in range(repeat)]
-    return min(results, key=lambda r: r.wall_time)
+    """Best of `repeat` runs by wall time, and the least CPU time of the process over them."""
+    results, cpu = [], math.inf
+    for _ in range(repeat):
+        cpu0 = time.process_time()
+        results.append(run(scenario, max_substep=max_substep, record=False))
+        cpu = min(cpu, time.process_time() - cpu0)
+    return min(results, key=lambda r: r.wall_time), cpu
 
 
 def stepper_prefix(scenario, seconds: float) -> tuple[float, float]:
@@ -134,14 +139,15 @@ def main() -> None:
     print(f"scenario: {scenario.name}, control period {scenario.dt * 1e3:g} ms, step h = "
           f"{h * 1e3:g} ms")
 
-    coarse = best_run(scenario, args.repeat, h)
-    fine = best_run(scenario, 1, h / 2)
+    coarse, cpu = best_run(scenario, args.repeat, h)
+    fine, _ = best_run(scenario, 1, h / 2)
     sim_time = coarse.stopping_time
     rtf = sim_time / coarse.wall_time
     ratio = coarse.stopping_distance / fine.stopping_distance
     print(f"stop: {coarse.stopping_distance:.3f} m in {sim_time:.3f} s simulated, "
           f"{coarse.steps} control steps, wall {coarse.wall_time:.3f} s (best of {args.repeat})")
-    print(f"REAL-TIME FACTOR (h = {h * 1e3:g} ms): {rtf:.1f}x")
+    print(f"REAL-TIME FACTOR (h = {h * 1e3:g} ms): {rtf:.1f}x wall-clock, "
+          f"{sim_time / cpu:.1f}x by process CPU time ({cpu:.3f} s)")
     print(f"CONVERGED-ACCURACY RATIO d(h)/d(h/2): {ratio:.6f} "
           f"({abs(ratio - 1) * 100:.4f} % change; target < 0.1 %)")
     print(f"  (h/2 run: {fine.stopping_distance:.3f} m, real-time factor "

@@ -10,8 +10,10 @@ import pytest
 from rail_abs_sim.model import brake, contact, creepage, lateral, normal
 from rail_abs_sim.model.adhesion import CONDITIONS, AdhesionMap, Patch
 from rail_abs_sim.model.params import VehicleParams, preset
-from rail_abs_sim.model.plant import wheelset_forces
+from rail_abs_sim.model.plant import Plant, wheelset_forces
 from rail_abs_sim.model.track import Segment, Track, cant_from_mm
+
+from .conftest import make_scenario
 
 P = preset("paper")
 KAPPA = -1.0 / 300.0
@@ -244,3 +246,24 @@ def test_inlined_wheelset_forces_match_the_readable_modules(law, state):
         assert getattr(f, f"fx_{side}") == pytest.approx(ref.x, abs=1e-9)
         assert getattr(f, f"fy_{side}") == pytest.approx(ref.y, abs=1e-9)
         assert getattr(f, f"mz_{side}") == pytest.approx(ref.mz, abs=1e-9)
+
+
+def test_load_transfer_follows_the_creep_force_not_the_gradient():
+    downhill = {"segments": [{"kind": "straight", "length": 5000.0, "gradient": -0.03}]}
+    coasting = Plant.from_scenario(make_scenario(track=downhill,
+                                                 vehicle={"preset": "lrv", "overrides": {}}))
+    for _ in range(200):
+        coasting.advance((0.0, 0.0))
+    front, rear = coasting.forces
+    # only the small creep force that spins the wheels up shifts load (a V_dot-based transfer
+    # would shift M g sin(theta) h x / sum x^2, about 4 %)
+    assert front.n_l + front.n_r == pytest.approx(rear.n_l + rear.n_r, rel=0.01)
+    braking = Plant.from_scenario(make_scenario(vehicle={"preset": "lrv", "overrides": {}}))
+    for _ in range(2000):
+        braking.advance((4.0e5, 4.0e5))
+    front, rear = braking.forces
+    lrv = braking.params
+    total_fx = sum(f.FX_l + f.FX_r for f in braking.forces)
+    expected = -total_fx * lrv.cg_height * 0.9 / (2 * 0.9**2)
+    assert (front.n_l + front.n_r) - lrv.axle_load == pytest.approx(expected, rel=0.01)
+    assert front.n_l + front.n_r > rear.n_l + rear.n_r

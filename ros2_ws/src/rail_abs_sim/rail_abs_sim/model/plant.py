@@ -203,13 +203,18 @@ def axle_positions(p: VehicleParams) -> list[float]:
     return [(0.5 * (n - 1) - i) * p.axle_spacing for i in range(n)]
 
 
-def load_transfers(p: VehicleParams, V_dot: float) -> list[float]:
-    """Longitudinal load transfer per axle from deceleration, -M_v V_dot h x_i / sum x^2 (N)."""
+def load_transfers(p: VehicleParams, contact_force: float) -> list[float]:
+    """Longitudinal load transfer per axle, h F x_i / sum x^2 (N).
+
+    contact_force: total longitudinal creep force on the vehicle, sum FX (N); it acts at rail
+    level, the inertia and the gravity component it balances act at the centre of gravity, so the
+    pitch moment is h sum FX (negative in braking: the leading axle gains load).
+    """
     xs = axle_positions(p)
     denom = sum(x * x for x in xs)
     if denom == 0.0:
         return [0.0] * p.n_axles
-    return [-p.vehicle_mass * V_dot * p.cg_height * x / denom for x in xs]
+    return [-contact_force * p.cg_height * x / denom for x in xs]
 
 
 def spin_torque(f: WheelsetForces) -> tuple[float, float]:
@@ -229,9 +234,9 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
     n = p.n_axles
     dx = np.zeros_like(x, dtype=float)
     dx[0] = V
-    V_dot = 0.0
-    for _ in range(2):  # load transfer depends on V_dot: one fixed-point pass
-        transfers = load_transfers(p, V_dot)
+    V_dot, total_fx = 0.0, 0.0
+    for _ in range(2):  # load transfer depends on the creep forces: one fixed-point pass
+        transfers = load_transfers(p, total_fx)
         forces = []
         for i in range(n):
             y, yd, psi, psid, wl, wr, _pc = (
@@ -378,6 +383,7 @@ class Plant:
         self.adhesion = scenario.adhesion()
         self.context = ModelContext(params, self.track, self.adhesion)
         self._mass = params.vehicle_mass
+        self._contact_force = 0.0  # sum FX of the last evaluation (N)
         self.t = 0.0
         self.k = 0
         self.s = scenario.s0
@@ -446,7 +452,7 @@ class Plant:
         self._geom = self.track.at(self.s)
         kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
         self._cond = self.adhesion.at(self.s, self.t)
-        transfers = load_transfers(p, self.V_dot) if self.n_axles > 1 else [0.0]
+        transfers = load_transfers(p, self._contact_force) if self.n_axles > 1 else [0.0]
         self._forces = [
             wheelset_forces(
                 p,
@@ -468,6 +474,7 @@ class Plant:
             self.V_dot = 0.0
             return
         total_fx = sum(f.FX_l + f.FX_r for f in self._forces)
+        self._contact_force = total_fx  # for the load transfer of the next evaluation
         self.V_dot = (
             total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, self.V)
         ) / p.vehicle_mass
