@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rail_abs_sim.analysis.metrics import MetricParams, compute_metrics
+from rail_abs_sim.analysis.regression import compare_commands
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
@@ -20,6 +21,7 @@ from support.graph_run import (
     SCENARIOS,
     kill,
     pid_of,
+    replay_graph,
     run_graph,
     start_graph,
     wait_for_sim_time,
@@ -162,3 +164,20 @@ def test_sigterm_to_runner_leaves_a_readable_bag(tmp_path):
     state = truth(bag)
     assert 3.0 <= state.t[-1] < 13.0
     assert len(bag["/rail/brake/command"]) >= len(state) - 1
+
+
+def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):
+    recorded = paper_run[0] / "bag"
+    same = replay_graph(recorded, tmp_path / "same")
+    assert same.returncode == 0, same.stderr + same.stdout
+    assert "commands identical" in same.stdout
+    changed = replay_graph(recorded, tmp_path / "changed", "-p", "threshold=0.15")
+    assert changed.returncode == 4, changed.stderr + changed.stdout
+    divergence = compare_commands(recorded, tmp_path / "changed" / "bag")
+    assert divergence is not None
+    assert divergence.field == "mode"
+    assert f"first divergence: {divergence}" in changed.stdout
+    # the first divergence is the first state whose slip lies between the two thresholds
+    state = truth(read_bag(recorded))
+    slip = np.maximum(state["creepage_resultant_left"], state["creepage_resultant_right"])[:, 0]
+    assert divergence.step == int(np.flatnonzero(slip > 0.15)[0])

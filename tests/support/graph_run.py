@@ -73,3 +73,20 @@ def pid_of(out: Path, node: str) -> int:
 
 def kill(pid: int, sig: signal.Signals = signal.SIGKILL) -> None:
     os.kill(pid, sig)
+
+
+def replay_graph(bag: Path, out: Path, *extra: str, timeout: float = 300.0):
+    """replay_bag a recorded bag into a fresh controller; the CompletedProcess."""
+    env = isolated_env()
+    argv = [
+        str(executable("rail_abs_sim", "replay_bag")),
+        str(bag),
+        "--out",
+        str(out),
+        "--domain-id",
+        env["ROS_DOMAIN_ID"],
+        *extra,
+    ]
+    return subprocess.run(
+        argv, env=env, capture_output=True, text=True, timeout=timeout, check=False
+    )

@@ -26,6 +26,7 @@ setup(
             "recorder = rail_abs_sim.nodes.recorder:main",
             "player = rail_abs_sim.nodes.player:main",
             "run_scenario = rail_abs_sim.runner:main",
+            "replay_bag = rail_abs_sim.runner:replay_main",
             "report = rail_abs_sim.analysis.cli:report_main",
             "compare = rail_abs_sim.analysis.cli:compare_main",
         ],

@@ -17,7 +17,14 @@ from rclpy.node import Node
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
-from rail_abs_controller.ros import LOSSLESS_QOS, declare_float, declare_str, spin_node
+from rail_abs_controller.ros import (
+    LOSSLESS_QOS,
+    declare_float,
+    declare_int,
+    declare_str,
+    spin_node,
+    wait_for_subscribers,
+)
 from rail_abs_msgs.msg import (
     AbsStatus,
     AxleSpeed,
@@ -47,6 +54,9 @@ class ControllerHost(Node):
         }
         self._wheel_radius = declare_float(
             self, "wheel_radius", 0.42, "nominal wheel rolling radius r0 (m)", 0.1, 1.5
+        )
+        self._subscribers = declare_int(
+            self, "expected_subscribers", 1, "subscribers to wait for before answering", 1, 100
         )
         self._plugin_cls(1, self._plugin_params)  # validate parameters before any message
         self._controller: Controller | None = None
@@ -101,6 +111,11 @@ class ControllerHost(Node):
             )
 
     def _publish(self, state: TruthState, inp: ControllerInput, out: ControllerOutput) -> None:
+        if self._subscribers:
+            wait_for_subscribers(self, self._pub_command, self._subscribers)
+            if self._subscribers > 1:  # the status has no plant among its subscribers
+                wait_for_subscribers(self, self._pub_status, self._subscribers - 1)
+            self._subscribers = 0
         command = BrakeCommand()
         command.header.stamp = state.header.stamp
         command.header.frame_id = state.header.frame_id

@@ -6,6 +6,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -90,6 +91,24 @@ def declare_bool(node: Node, name: str, default: bool, description: str) -> bool
     """Declare a boolean parameter with a description."""
     descriptor = ParameterDescriptor(description=description)
     return bool(node.declare_parameter(name, default, descriptor).value)
+
+
+def wait_for_subscribers(node: Node, publisher: Any, count: int, timeout: float = 10.0) -> bool:
+    """Block until publisher has matched count subscriptions (DDS matches in its own threads).
+
+    Called before a node's first answer, so that no subscriber (the recorder above all) misses
+    it. Returns False, after a warning, when the timeout passes first.
+    """
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() < count:
+        if time.monotonic() > deadline:
+            node.get_logger().warning(
+                f"{publisher.topic_name}: {publisher.get_subscription_count()} of {count} "
+                f"subscribers after {timeout} s; publishing anyway"
+            )
+            return False
+        time.sleep(0.005)
+    return True
 
 
 class MessageLoop:

@@ -33,6 +33,7 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.errors import ControllerError
+from rail_abs_sim.analysis.regression import compare_commands
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.scenario import Scenario, load_scenario
 from rail_abs_sim.run_report import write_run_report
@@ -41,6 +42,7 @@ EXIT_OK = 0
 EXIT_NODE_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_CONTROLLER_DIED = 3
+EXIT_DIVERGED = 4
 EXIT_INTERRUPTED = 130
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
 PROGRESS_PREFIX = "progress:"
@@ -135,8 +137,8 @@ class Graph:
     def node(self, name: str) -> NodeProcess:
         return next(n for n in self.nodes if n.name == name)
 
-    def run_until_plant_ends(self, poll: float = 0.05) -> None:
-        plant = self.node("plant")
+    def run_until_plant_ends(self, poll: float = 0.05, main: str = "plant") -> None:
+        plant = self.node(main)
         while plant.returncode is None and not self.interrupted:
             for node in self.nodes:
                 if node is plant or node.returncode is None or node.name in self.dead:
@@ -159,7 +161,6 @@ def node_processes(
     """The graph for a scenario, with one params file per node under run_dir/params."""
     params_dir = run_dir / "params"
     params_dir.mkdir(parents=True)
-    logs = run_dir / "logs"
     has_controller = scenario.controller is not None
     specs: list[tuple[str, str, str, dict[str, Any], bool]] = [
         (
@@ -176,12 +177,18 @@ def node_processes(
                 "controller",
                 "rail_abs_controller",
                 "controller_host",
-                controller_parameters(scenario),
+                {**controller_parameters(scenario), "expected_subscribers": 2},  # plant, recorder
                 False,
             )
         )
     specs += [
-        ("driver", "rail_abs_sim", "driver", {"scenario": str(scenario_path)}, True),
+        (
+            "driver",
+            "rail_abs_sim",
+            "driver",  # its demand goes to the plant, the recorder and the controller, if any
+            {"scenario": str(scenario_path), "expected_subscribers": 2 + has_controller},
+            True,
+        ),
         (
             "plant",
             "rail_abs_sim",
@@ -196,14 +203,21 @@ def node_processes(
             True,
         ),
     ]
-    nodes = []
-    for name, package, exe, params, critical in specs:
-        node_name = "controller_host" if exe == "controller_host" else exe
-        params_file = params_dir / f"{name}.yaml"
-        params_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}))
-        argv = [executable(package, exe), "--ros-args", "--params-file", str(params_file)]
-        nodes.append(NodeProcess(name, argv, logs / f"{name}.log", critical))
-    return nodes
+    return [
+        node_process(run_dir, name, package, exe, params, critical)
+        for name, package, exe, params, critical in specs
+    ]
+
+
+def node_process(
+    run_dir: Path, name: str, package: str, exe: str, params: dict[str, Any], critical: bool = True
+) -> NodeProcess:
+    """One node: its params file under run_dir/params, its log under run_dir/logs."""
+    node_name = "controller_host" if exe == "controller_host" else exe
+    params_file = run_dir / "params" / f"{name}.yaml"
+    params_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}))
+    argv = [executable(package, exe), "--ros-args", "--params-file", str(params_file)]
+    return NodeProcess(name, argv, run_dir / "logs" / f"{name}.log", critical)
 
 
 def controller_parameters(scenario: Scenario) -> dict[str, Any]:
@@ -370,6 +384,92 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
         )
         return EXIT_CONTROLLER_DIED
     return EXIT_OK
+
+
+def parse_replay_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="replay_bag",
+        description="Play a recorded run into a controller, record its answers, and report the "
+        "first command that differs from the recorded one (open-loop regression).",
+    )
+    parser.add_argument("bag", type=Path, help="recorded bag folder")
+    parser.add_argument("--out", type=Path, required=True, help="run folder to create")
+    parser.add_argument("--plugin", default="bang_bang", help="controller plugin or module:Class")
+    parser.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="controller parameter, repeatable",
+    )
+    parser.add_argument("--wheel-radius", type=float, default=0.42, help="r0 (m)")
+    parser.add_argument("--rate", type=float, default=0.0, help="0: lock-step; >0: x real time")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the graph (0-101)")
+    parser.add_argument("--atol", type=float, default=1.0, help="pressure tolerance (Pa)")
+    return parser.parse_args(argv)
+
+
+def replay_parameters(args: argparse.Namespace) -> dict[str, Any]:
+    """Controller host parameters from --plugin and -p KEY=VALUE, validated by the plugin."""
+    params: dict[str, float] = {}
+    for item in args.param:
+        key, sep, value = item.partition("=")
+        try:
+            params[key] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            msg = f"-p {item!r}: expected KEY=VALUE with a number"
+            raise ControllerError(msg)
+    plugin_loader.load(args.plugin)(1, params)
+    return {"plugin": args.plugin, "wheel_radius": args.wheel_radius, **params}
+
+
+def replay_main(argv: Sequence[str] | None = None) -> int:
+    """`replay_bag BAG --out DIR [--plugin NAME] [-p threshold=0.15]`."""
+    args = parse_replay_args(argv)
+    try:
+        controller = replay_parameters(args)
+    except ControllerError as exc:
+        print(f"replay_bag: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if not (args.bag / "metadata.yaml").exists():
+        print(f"replay_bag: error: {args.bag} is not a rosbag2 folder", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.out.exists():
+        print(f"replay_bag: error: run folder {args.out} exists", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    params_dir = args.out / "params"
+    params_dir.mkdir(parents=True)
+    specs = [
+        ("recorder", "rail_abs_sim", "recorder", {"bag": str(args.out / "bag"), "lockstep": False}),
+        (
+            "controller",
+            "rail_abs_controller",
+            "controller_host",
+            {**controller, "expected_subscribers": 2},
+        ),  # player, recorder
+        ("player", "rail_abs_sim", "player", {"bag": str(args.bag.resolve()), "rate": args.rate}),
+    ]
+    nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
+    graph = Graph(nodes, isolated_env(args.domain_id))
+    graph.start()
+    graph.run_until_plant_ends(main="player")
+    codes = {
+        "player": graph.node("player").wait(STOP_TIMEOUT),
+        "recorder": graph.node("recorder").wait(STOP_TIMEOUT * 3),
+    }
+    codes.update(graph.stop(["controller"]))
+    if any(codes.values()):
+        print(f"replay_bag: node exit codes {codes}; see {args.out / 'logs'}", file=sys.stderr)
+        return EXIT_NODE_FAILED
+    divergence = compare_commands(args.bag, args.out / "bag", atol=args.atol)
+    if divergence is None:
+        print(f"replay_bag: commands identical to {args.bag}")
+        return EXIT_OK
+    print(f"replay_bag: first divergence: {divergence}")
+    return EXIT_DIVERGED
 
 
 if __name__ == "__main__":

@@ -12,7 +12,13 @@ from collections.abc import Sequence
 
 from rclpy.node import Node
 
-from rail_abs_controller.ros import LOSSLESS_QOS, declare_str, spin_node
+from rail_abs_controller.ros import (
+    LOSSLESS_QOS,
+    declare_int,
+    declare_str,
+    spin_node,
+    wait_for_subscribers,
+)
 from rail_abs_msgs.msg import BrakeDemand, TruthState
 from rail_abs_sim import topics
 from rail_abs_sim.model.scenario import load_scenario
@@ -28,11 +34,17 @@ class Driver(Node):
             msg = "parameter scenario = '': give the scenario file, e.g. -p scenario:=paper.yaml"
             raise ValueError(msg)
         self.scenario = load_scenario(path)
+        self._subscribers = declare_int(
+            self, "expected_subscribers", 1, "subscribers to wait for before answering", 1, 100
+        )
         self._pub = self.create_publisher(BrakeDemand, topics.DEMAND, LOSSLESS_QOS)
         self.create_subscription(TruthState, topics.TRUTH, self._answer, LOSSLESS_QOS)
         self.get_logger().info(f"driver profile of scenario {self.scenario.name!r}")
 
     def _answer(self, state: TruthState) -> None:
+        if self._subscribers:
+            wait_for_subscribers(self, self._pub, self._subscribers)
+            self._subscribers = 0
         t = state.header.stamp.sec + state.header.stamp.nanosec * 1e-9
         fraction, emergency, pressure = self.scenario.demand_at(t, state.s)
         demand = BrakeDemand()

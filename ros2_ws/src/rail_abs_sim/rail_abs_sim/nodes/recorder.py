@@ -53,7 +53,10 @@ class Recorder(Node):
         compression = declare_bool(self, "compression", True, "zstd-compress MCAP chunks")
         self.lockstep = declare_bool(self, "lockstep", True, "expect one command per state")
         self.grace = declare_float(
-            self, "grace", 5.0, "wall time to wait for in-flight messages at the end (s)", 0.0, 60.0
+            self, "grace", 5.0, "wall time to wait for missing messages at the end (s)", 0.0, 60.0
+        )
+        self.linger = declare_float(
+            self, "linger", 0.3, "wall time to keep recording after the end status (s)", 0.0, 60.0
         )
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
@@ -99,8 +102,11 @@ class Recorder(Node):
         """After the plant's final status: wait for in-flight messages, then close and verify."""
         if self.final is None:
             return
+        waited = time.monotonic() - self._final_wall
+        if waited < self.linger:
+            return  # answers from other nodes may still be in flight
         missing = self.missing()
-        if missing and time.monotonic() - self._final_wall < self.grace:
+        if missing and waited < self.grace:
             return
         self.bag.close()
         if missing:
