@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
 from rail_abs_controller.plugins.bang_bang import BangBang
@@ -284,3 +285,25 @@ def test_abs_off_locks_and_stops_longer_than_bang_bang_on_wet():
     )
     assert locked_fast
     assert off.stopping_distance > on.stopping_distance
+
+
+def test_stepper_matches_rhs_integrated_by_scipy():
+    """Numerics cross-check: Plant's semi-implicit stepper against rhs() with LSODA."""
+    scenario = load_scenario(SCENARIOS / "paper.yaml").replace(
+        params=P.replace(dead_time=0.0)
+    )
+    plant = Plant.from_scenario(scenario)
+    x = plant.state_vector()
+    u = np.array([4.0e5])
+    for _ in range(1500):
+        plant.advance(u)
+    sol = solve_ivp(rhs, (0.0, 1.5), x, method="LSODA", args=(u, plant.context), rtol=1e-8,
+                    atol=1e-10)
+    assert sol.success, sol.message
+    ref = sol.y[:, -1]
+    got = plant.state_vector()
+    print(f"stepper vs LSODA at 1.5 s: V {got[1]:.6f} / {ref[1]:.6f}, omega {got[6]:.5f} / "
+          f"{ref[6]:.5f}, p {got[8]:.1f} / {ref[8]:.1f}")
+    assert got[1] == pytest.approx(ref[1], rel=1e-3)
+    assert got[6] == pytest.approx(ref[6], rel=2e-3)
+    assert got[8] == pytest.approx(ref[8], rel=1e-3)
