@@ -1,0 +1,104 @@
+"""Every node is a standard executable where `ros2 run` looks, and behaves as one."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import pytest
+
+from rail_abs_sim.analysis.synthetic import write_synthetic_bag
+from support.graph_run import SCENARIOS
+from support.ros_env import executable, isolated_env
+
+pytestmark = pytest.mark.graph
+
+PAPER = str(SCENARIOS / "paper.yaml")
+
+
+def node_argv(package: str, name: str, params: dict[str, str]) -> list[str]:
+    argv = [str(executable(package, name)), "--ros-args"]
+    for key, value in params.items():
+        argv += ["-p", f"{key}:={value}"]
+    return argv
+
+
+def nodes(tmp_path):
+    return {
+        "plant": ("rail_abs_sim", "plant", {"scenario": PAPER}),
+        "driver": ("rail_abs_sim", "driver", {"scenario": PAPER}),
+        "recorder": ("rail_abs_sim", "recorder", {"bag": str(tmp_path / "bag")}),
+        "player": ("rail_abs_sim", "player", {"bag": str(tmp_path / "recorded")}),
+        "bang_bang": ("rail_abs_controller", "bang_bang", {}),
+        "controller_host": ("rail_abs_controller", "controller_host", {"plugin": "rule_based"}),
+    }
+
+
+@pytest.mark.parametrize(
+    "node", ["plant", "driver", "recorder", "player", "bang_bang", "controller_host"]
+)
+def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
+    package, name, params = nodes(tmp_path)[node]
+    assert executable(package, name).exists()
+    if node == "player":
+        write_synthetic_bag(tmp_path / "recorded")
+    process = subprocess.Popen(
+        node_argv(package, name, params),
+        env=isolated_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    time.sleep(2.5)
+    assert process.poll() is None, process.communicate()[0]
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=20)
+    assert process.returncode == 0, output
+    if node == "recorder":
+        assert (tmp_path / "bag" / "metadata.yaml").exists(), "the bag was not closed"
+
+
+@pytest.mark.parametrize(
+    ("package", "name", "params", "named"),
+    [
+        ("rail_abs_sim", "plant", {"scenario": PAPER, "mode": "fast"}, "mode"),
+        ("rail_abs_sim", "plant", {"scenario": "/no/such.yaml"}, "/no/such.yaml"),
+        (
+            "rail_abs_sim",
+            "plant",
+            {"scenario": PAPER, "command_timeout": "-1.0"},
+            "command_timeout",
+        ),
+        ("rail_abs_sim", "driver", {}, "scenario"),
+        ("rail_abs_sim", "recorder", {}, "bag"),
+        ("rail_abs_sim", "player", {"bag": "/no/such/bag"}, "bag"),
+        ("rail_abs_controller", "bang_bang", {"threshold": "1.5"}, "threshold"),
+        ("rail_abs_controller", "controller_host", {"plugin": "nope"}, "plugin"),
+    ],
+)
+def test_bad_parameter_refuses_to_start(package, name, params, named):
+    result = subprocess.run(
+        node_argv(package, name, params),
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode != 0
+    assert named in result.stderr
+
+
+def test_recorder_never_overwrites_a_bag(tmp_path):
+    (tmp_path / "bag").mkdir()
+    result = subprocess.run(
+        node_argv("rail_abs_sim", "recorder", {"bag": str(tmp_path / "bag")}),
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode != 0
+    assert "exists already" in result.stderr
