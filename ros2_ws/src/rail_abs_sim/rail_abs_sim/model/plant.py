@@ -10,7 +10,7 @@ Longitudinal and spin dynamics (eqs 20-23 restated, model.md section 6):
 Brake torque acts only while omega > 0 and never turns a wheel backwards; a locked wheel stays at
 omega = 0 while its creep torque does not exceed T_b (stick).
 
-Numerics (model.md section 9, docs/model.md section 9): Plant advances with a semi-implicit
+Numerics (model.md section 9, docs/model.md section 10): Plant advances with a semi-implicit
 (linearised implicit Euler) scheme per sub-step h <= max_substep. The spin and speed equations are
 solved together, implicitly in the creep forces through the secant creep stiffness q f11 / V (an
 arrow-shaped linear system, solved by elimination); the lateral and yaw velocities are implicit in
