@@ -41,6 +41,7 @@ from rail_abs_sim.model.track import Track
 
 V_MIN = 0.01  # speed floor in creepage denominators (m/s)
 _NO_WHEEL = (0.0, 0.0, 0.0)
+_NO_TRANSFER = (0.0,)
 N_STATE = 7  # states per wheelset
 I_Y, I_YD, I_PSI, I_PSID, I_WL, I_WR, I_P = range(N_STATE)
 
@@ -384,6 +385,10 @@ class Plant:
         self.context = ModelContext(params, self.track, self.adhesion)
         self._mass = params.vehicle_mass
         self._contact_force = 0.0  # sum FX of the last evaluation (N)
+        cos_d = math.cos(params.delta0)
+        # Kalker slopes of the lateral force per lateral velocity and of the yaw moment per yaw
+        # rate, times V: f22 cos(delta) and f11 a^2 + f33 cos(delta) (per wheel)
+        self._lateral_slopes = (params.f22 * cos_d, params.f11 * params.a**2 + params.f33 * cos_d)
         self.t = 0.0
         self.k = 0
         self.s = scenario.s0
@@ -452,7 +457,7 @@ class Plant:
         self._geom = self.track.at(self.s)
         kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
         self._cond = self.adhesion.at(self.s, self.t)
-        transfers = load_transfers(p, self._contact_force) if self.n_axles > 1 else [0.0]
+        transfers = load_transfers(p, self._contact_force) if self.n_axles > 1 else _NO_TRANSFER
         self._forces = [
             wheelset_forces(
                 p,
@@ -473,7 +478,9 @@ class Plant:
         if self.stopped:
             self.V_dot = 0.0
             return
-        total_fx = sum(f.FX_l + f.FX_r for f in self._forces)
+        total_fx = 0.0
+        for f in self._forces:
+            total_fx += f.FX_l + f.FX_r
         self._contact_force = total_fx  # for the load transfer of the next evaluation
         self.V_dot = (
             total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, self.V)
@@ -530,7 +537,7 @@ class Plant:
         spin_plan = [self._spin_plan(i, h, v_ref) for i in range(self.n_axles)]
         # vehicle equation, implicit in the creep forces: M dV = h (F0 + G - C_V dV + C_r d_omega)
         mass = self._mass
-        force0 = sum(f.FX_l + f.FX_r for f in self._forces)
+        force0 = self._contact_force
         gravity = -mass * p.g * math.sin(theta) - resistance(p, V)
         rhs_v = force0 + gravity
         lhs_v = mass
@@ -589,7 +596,7 @@ class Plant:
         """Lateral and yaw: velocities implicit in their creep damping, then positions."""
         p = self.params
         kappa, cant, _theta, dkappa, dcant = self._geom
-        cos_d = math.cos(p.delta0)
+        lat_slope, yaw_slope = self._lateral_slopes
         for i, f in enumerate(self._forces):
             ydd, psidd = lateral_yaw_accelerations(
                 p,
@@ -608,9 +615,9 @@ class Plant:
                 p.a * (f.fx_r - f.fx_l) + f.mz_l + f.mz_r,
                 f.n_r - f.n_l,
             )
-            q_sum = f.q_l + f.q_r
-            damp_y = (q_sum * p.f22 * cos_d * cos_d / v_ref + p.c_y) / p.m_wheelset
-            damp_psi = (q_sum * (p.f11 * p.a * p.a + p.f33 * cos_d) / v_ref + p.c_psi) / p.I_z
+            q_sum = f.q_l + f.q_r  # -d(force)/d(velocity): secant creep damping plus dampers
+            damp_y = (q_sum * lat_slope / v_ref + p.c_y) / p.m_wheelset
+            damp_psi = (q_sum * yaw_slope / v_ref + p.c_psi) / p.I_z
             self.yd[i] += h * ydd / (1.0 + h * damp_y)
             self.psid[i] += h * psidd / (1.0 + h * damp_psi)
             self.y[i] += h * self.yd[i]
