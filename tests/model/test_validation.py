@@ -161,16 +161,20 @@ def test_v4_locked_wheel_decelerates_at_mu_of_v(law):
     )
     plant = Plant.from_scenario(scenario)
     cond = scenario.adhesion().at(0.0, 0.0)
-    worst, locked_seen = 0.0, 0
+    worst, locked_seen, unlocks, was_locked = 0.0, 0, 0, False
     while not plant.stopped and plant.k < 60000:
         plant.advance((5.0e5,))
-        if plant.omega_l[0] == 0.0 and plant.V > 0.5:
+        locked = plant.omega_l[0] == 0.0
+        unlocks += was_locked and not locked
+        was_locked = was_locked or locked
+        if locked and plant.V > 0.5:
             locked_seen += 1
             f = plant.forces[0]
             expected = -cond.mu(plant.V) * (f.n_l + f.n_r) / P.vehicle_mass
             worst = max(worst, abs(plant.V_dot / expected - 1.0))
     print(f"V4 [{law}]: {locked_seen} locked steps, worst |a / (mu(V) N / M) - 1| = {worst:.2e}")
     assert locked_seen > 1000
+    assert unlocks == 0  # a locked wheel sticks: no chatter
     assert worst < (0.005 if law == "polach" else 1e-9)
 
 
