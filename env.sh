@@ -7,10 +7,14 @@ if [ ! -f "$_rail_abs_root/ros2_ws/install/setup.bash" ]; then
   echo "rail-abs: workspace not built; run $_rail_abs_root/scripts/setup.sh" >&2
   return 1 2>/dev/null || exit 1
 fi
+# colcon's setup scripts read unset variables: relax `set -u` while they run, if it is on.
+case $- in *u*) _rail_abs_nounset=1; set +u ;; *) _rail_abs_nounset= ;; esac
 # shellcheck disable=SC1091
 source "$_rail_abs_root/scripts/venv_env.sh"
 # shellcheck disable=SC1091
 source "$_rail_abs_root/ros2_ws/install/setup.bash"
+[ -n "$_rail_abs_nounset" ] && set -u
+unset _rail_abs_nounset
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RAIL_ABS_ROOT="$_rail_abs_root"

@@ -11,6 +11,7 @@ from rail_abs_sim.analysis.plots import plot_runs
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import Scenario
 
+END_REASONS = {0: "none", 1: "stopped", 2: "time limit", 3: "fault", 4: "distance"}  # SimStatus
 SUMMARY_METRICS = (
     "stopping_distance",
     "stopping_time",
@@ -42,5 +43,8 @@ def summary_table(report: MetricsReport, name: str) -> str:
     for metric_name in SUMMARY_METRICS:
         metric = report[metric_name]
         note = f" ({metric.reason})" if metric.reason else ""
-        lines.append(f"| {metric.name} | {format_value(metric.value)}{note} | {metric.unit} |")
+        value = format_value(metric.value)
+        if metric_name == "end_reason" and metric.value in END_REASONS:
+            value = END_REASONS[int(metric.value)]
+        lines.append(f"| {metric.name} | {value}{note} | {metric.unit} |")
     return "\n".join(lines)
