@@ -80,6 +80,9 @@ class VehicleParams:
     def __post_init__(self) -> None:
         for spec in fields(self):
             value = getattr(self, spec.name)
+            if spec.name in _INTEGERS and (isinstance(value, bool) or not isinstance(value, int)):
+                low, high, _ = _RANGES[spec.name]
+                raise ParameterError(spec.name, value, f"an integer in [{low}, {high}]")
             if spec.name in _RANGES:
                 _check_range(spec.name, value, *_RANGES[spec.name])
         if self.saturation not in SATURATION_LAWS:
@@ -114,6 +117,8 @@ class VehicleParams:
         """A copy with some fields changed, validated again."""
         return dataclasses.replace(self, **changes)
 
+
+_INTEGERS = ("n_axles", "n_pad")
 
 # allowed ranges, (minimum, maximum, inclusive-minimum)
 _RANGES: dict[str, tuple[float, float, bool]] = {
