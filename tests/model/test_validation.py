@@ -311,3 +311,28 @@ def test_stepper_matches_rhs_integrated_by_scipy():
     assert got[1] == pytest.approx(ref[1], rel=1e-3)
     assert got[6] == pytest.approx(ref[6], rel=2e-3)
     assert got[8] == pytest.approx(ref[8], rel=1e-3)
+
+
+def test_stepper_settles_on_the_linear_curving_line_after_a_transition():
+    """Coasting through a clothoid into the paper's curve, the stepper's wheelset settles on the
+    steady solution K x = F of the linear form (linear creep law, so no spin preload)."""
+    cant = math.asin(0.1 / 1.435)
+    scenario = make_scenario(
+        overrides={"saturation": "linear"},
+        track={"segments": [
+            {"kind": "straight", "length": 20.0},
+            {"kind": "clothoid", "length": 60.0, "radius": R, "direction": "right", "cant": cant},
+            {"kind": "curve", "length": 2000.0, "radius": R, "direction": "right", "cant": cant},
+        ]},
+        initial={"speed": 22.22},
+        driver={"p_full_service": 3.0e5, "p_emergency": 4.0e5,
+                "steps": [{"time": 0.0, "demand": 0.0}]},
+    )
+    plant = Plant.from_scenario(scenario)
+    while plant.s < 400.0:
+        plant.advance((0.0,))
+    y_lin, psi_lin = lateral.steady_state(plant.params, plant.V, -1.0 / R, cant)
+    print(f"curving line after the transition: y {plant.y[0] * 1e3:.4f} vs {y_lin * 1e3:.4f} mm, "
+          f"psi {plant.psi[0] * 1e3:.4f} vs {psi_lin * 1e3:.4f} mrad")
+    assert plant.y[0] == pytest.approx(y_lin, rel=0.01)
+    assert plant.psi[0] == pytest.approx(psi_lin, rel=0.01)
