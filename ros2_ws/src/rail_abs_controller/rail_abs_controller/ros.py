@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -28,7 +30,10 @@ LOSSLESS_QOS = QoSProfile(
 
 @contextmanager
 def ros_session(args: Sequence[str] | None) -> Iterator[None]:
-    """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None)."""
+    """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None).
+
+    SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where."""
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=list(args) if args is not None else None)
     try:
         yield

@@ -93,6 +93,8 @@ class NodeProcess:
         try:
             return self.process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
+            self.process.send_signal(signal.SIGUSR1)  # the node dumps its stacks into its log
+            time.sleep(1.0)
             self.process.kill()
             return self.process.wait()
 
@@ -167,7 +169,11 @@ def node_processes(
             "recorder",
             "rail_abs_sim",
             "recorder",
-            {"bag": str(run_dir / "bag"), "lockstep": mode == "lockstep" and has_controller},
+            {
+                "bag": str(run_dir / "bag"),
+                "lockstep": mode == "lockstep" and has_controller,
+                "nice": 10,
+            },
             True,
         ),
     ]
@@ -352,10 +358,10 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
         return EXIT_INTERRUPTED
     failed_critical = [n for n in graph.dead if graph.node(n).critical]
     if failed_critical:
-        codes = {name: graph.node(name).returncode for name in graph.dead}
+        died = {name: graph.node(name).returncode for name in graph.dead}
         graph.stop()
         print(
-            f"\nrun_scenario: node(s) died: {codes}; see {run_dir / 'logs'}; "
+            f"\nrun_scenario: node(s) died: {died}; see {run_dir / 'logs'}; "
             f"bag kept at {run_dir / 'bag'}",
             file=sys.stderr,
         )

@@ -1,7 +1,7 @@
 """The plant node: owns the wheelset model, simulated time and the brake unit's supervision.
 
-Lock-step (default): for step k the plant publishes /clock, the sensors, the brake status and the
-truth state, all stamped t_k; it waits for the driver's demand and the controller's command that
+Lock-step (default): for step k the plant publishes the truth state, the sensors, the brake status
+and /clock, all stamped t_k; it waits for the driver's demand and the controller's command that
 answer t_k; the supervisor turns them into valve commands; the model advances one period to
 t_{k+1}. Results do not depend on machine load. Real-time mode paces the steps by the wall clock
 and uses the latest command, measuring latency and deadline misses (rail/sim/timing).
@@ -149,14 +149,16 @@ class PlantNode(Node):
         self._published[topic] += 1
 
     def publish_outputs(self, out: PlantOutput, demand_pressure: float) -> None:
+        """Step k's messages. The truth state goes first: the driver answers it at once, while
+        the plant publishes the rest, which the controller joins with it by stamp."""
         stamp = _stamp(out.k * self.dt_ns)
+        self._sent_wall[out.k] = time.monotonic()
+        self._publish(topics.TRUTH, truth_message(out, stamp))
+        self._publish(topics.SENSORS, sensors_message(out, stamp))
+        self._publish(topics.BRAKE_STATUS, self._brake_message(out, stamp, demand_pressure))
         clock = Clock()
         clock.clock = stamp
         self._publish(topics.CLOCK, clock)
-        self._publish(topics.SENSORS, sensors_message(out, stamp))
-        self._publish(topics.BRAKE_STATUS, self._brake_message(out, stamp, demand_pressure))
-        self._sent_wall[out.k] = time.monotonic()
-        self._publish(topics.TRUTH, truth_message(out, stamp))  # last: it triggers the answers
 
     def _brake_message(self, out: PlantOutput, stamp: Any, demand_pressure: float) -> BrakeStatus:
         msg = BrakeStatus()
@@ -308,8 +310,11 @@ class PlantNode(Node):
         period = self.scenario.dt
         next_tick = time.monotonic()
         next_progress = 0.0
+        timing: tuple[int, bool] | None = None  # published after the next step's outputs
         while True:
             self.publish_outputs(out, self._demand_pressure)
+            if timing is not None:
+                self.publish_timing(*timing)
             if out.t >= next_progress - 1e-12:
                 self.progress(out)
                 next_progress += self.progress_period or math.inf
@@ -319,9 +324,10 @@ class PlantNode(Node):
             else:
                 next_tick += period
                 self.spin_until(loop, next_tick)
-            self.publish_timing(out.k, self.expect_controller and out.k not in self._commands)
+            timing = (out.k, self.expect_controller and out.k not in self._commands)
             demand = self.demand_for(out.k)
             if end is not None:
+                self.publish_timing(*timing)
                 break
             valve = self.valve_for(out.k, out.t, demand)
             out = self.model.step(valve)

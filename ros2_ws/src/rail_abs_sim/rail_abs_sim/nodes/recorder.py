@@ -10,6 +10,7 @@ as the plant published and, in lock-step, at least as many commands as reached t
 
 from __future__ import annotations
 
+import os
 import struct
 import sys
 import time
@@ -26,6 +27,7 @@ from rail_abs_controller.ros import (
     MessageLoop,
     declare_bool,
     declare_float,
+    declare_int,
     declare_str,
     ros_session,
 )
@@ -58,6 +60,17 @@ class Recorder(Node):
         self.linger = declare_float(
             self, "linger", 0.3, "wall time to keep recording after the end status (s)", 0.0, 60.0
         )
+        niceness = declare_int(
+            self,
+            "nice",
+            0,
+            "raise the process's niceness: the recorder is off the lock-step "
+            "critical path, and its deep queues let it catch up when the CPU is free",
+            0,
+            19,
+        )
+        if niceness:
+            os.nice(niceness)
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)

@@ -1,0 +1,138 @@
+"""Benchmark of the node graph (not a test). Run after `source env.sh`:
+
+    python bench/bench_graph.py [--round-trips 2000]
+
+Prints, each measured in this run:
+1. the lock-step real-time factor of the paper's stop at 100 Hz with the recorder on: simulated
+   stop time over the wall time of the plant's step loop (from its "running" to its "run over"
+   log line), and over the runner's whole wall time, start-up included;
+2. the graph's cycle time (loop wall time per step) against a bare rclpy ping-pong round trip
+   between two processes (bench/pingpong.py), and their ratio;
+3. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
+   receiving its command, from rail/sim/timing) and the deadline misses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rail_abs_sim.bag import read_bag
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
+STAMP = re.compile(r"\[(\d+\.\d+)\] \[plant\]: (running|run over)")
+
+
+def env(domain: int) -> dict[str, str]:
+    return {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+
+
+def ping_pong(count: int, domain: int) -> list[float]:
+    pong = subprocess.Popen(
+        [sys.executable, str(ROOT / "bench/pingpong.py"), "pong"], env=env(domain)
+    )
+    try:
+        out = subprocess.run(
+            [sys.executable, str(ROOT / "bench/pingpong.py"), "ping", str(count)],
+            env=env(domain),
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=600,
+        )
+    finally:
+        pong.terminate()
+        pong.wait()
+    return json.loads(out.stdout)
+
+
+def graph_run(out: Path, mode: str, domain: int) -> tuple[float, float, Path]:
+    """(loop wall time, runner wall time, run folder) of the paper's stop at 100 Hz."""
+    start = time.perf_counter()
+    subprocess.run(
+        [
+            "run_scenario",
+            str(PAPER),
+            "--dt",
+            "0.01",
+            "--mode",
+            mode,
+            "--out",
+            str(out),
+            "--quiet",
+            "--domain-id",
+            str(domain),
+        ],
+        env=env(domain),
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    wall = time.perf_counter() - start
+    stamps = dict(
+        (kind, float(t)) for t, kind in STAMP.findall((out / "logs/plant.log").read_text())
+    )
+    return stamps["run over"] - stamps["running"], wall, out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--round-trips", type=int, default=2000)
+    args = parser.parse_args()
+    cpu = next(
+        (
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        ),
+        platform.processor(),
+    )
+    print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        rt = ping_pong(args.round_trips, 91)
+        loop, wall, run = graph_run(Path(tmp) / "lockstep", "lockstep", 92)
+        bag = read_bag(run / "bag")
+        truth = bag["/rail/truth/state"]
+        sim_time, steps = float(truth.t[-1]), len(truth)
+        cycle = loop / steps
+        ping_median = statistics.median(rt)
+        print(f"lock-step, 100 Hz, recorder on: {steps} steps, {sim_time:.2f} s simulated")
+        print(f"  real-time factor (plant loop): {sim_time / loop:.2f}x   (target >= 10x)")
+        print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
+        print(f"  graph cycle: {cycle * 1e3:.3f} ms per step")
+        print(
+            f"  bare rclpy ping-pong round trip: median {ping_median * 1e3:.3f} ms, "
+            f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
+        )
+        print(f"  ratio cycle / ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
+        _, _, rt_run = graph_run(Path(tmp) / "realtime", "realtime", 93)
+        timing = read_bag(rt_run / "bag")["/rail/sim/timing"]
+        latency = timing["latency"][np.isfinite(timing["latency"])]
+        misses = int(timing["deadline_miss"].sum())
+        p50, p99 = np.percentile(latency, 50), np.percentile(latency, 99)
+        print(
+            f"real time, 100 Hz: {len(timing)} steps, latency p50 {p50 * 1e3:.3f} ms, "
+            f"p99 {p99 * 1e3:.3f} ms, max {latency.max() * 1e3:.3f} ms, "
+            f"deadline misses {misses} ({100 * misses / len(timing):.2f} %)"
+        )
+        print(f"  ratio p50 latency / ping-pong: {p50 / ping_median:.2f}")
+
+
+if __name__ == "__main__":
+    main()

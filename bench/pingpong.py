@@ -1,0 +1,61 @@
+"""Bare rclpy ping-pong over DDS between two processes: the baseline of bench_graph.py.
+
+    python bench/pingpong.py pong            # echoes std_msgs/Float64 from 'ping' to 'pong'
+    python bench/pingpong.py ping N          # N round trips; prints JSON with the times (s)
+
+Both sides use rclpy's SingleThreadedExecutor and reliable QoS, as the graph's nodes do.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def pong() -> None:
+    node = rclpy.create_node("pong")
+    pub = node.create_publisher(Float64, "pong", QOS)
+    node.create_subscription(Float64, "ping", pub.publish, QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    with contextlib.suppress(KeyboardInterrupt, ExternalShutdownException):
+        executor.spin()
+
+
+def ping(count: int) -> None:
+    node = rclpy.create_node("ping")
+    pub = node.create_publisher(Float64, "ping", QOS)
+    got: list[float] = []
+    node.create_subscription(Float64, "pong", lambda m: got.append(m.data), QOS)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while pub.get_subscription_count() < 1 or node.count_publishers("pong") < 1:
+        executor.spin_once(timeout_sec=0.05)
+    time.sleep(0.5)
+    times = []
+    for i in range(count + 50):
+        msg = Float64(data=float(i))
+        start = time.perf_counter()
+        pub.publish(msg)
+        while len(got) <= i:
+            executor.spin_once(timeout_sec=1.0)
+        if i >= 50:  # warm-up excluded
+            times.append(time.perf_counter() - start)
+    print(json.dumps(times))
+
+
+if __name__ == "__main__":
+    rclpy.init()
+    try:
+        pong() if sys.argv[1] == "pong" else ping(int(sys.argv[2]))
+    finally:
+        rclpy.try_shutdown()
