@@ -35,7 +35,7 @@ float64[] force_y_right           # lateral creep force on the right wheel, trac
 float64[] normal_force_left       # normal (vertical) force on the left wheel (N)
 float64[] normal_force_right      # normal (vertical) force on the right wheel (N)
 
-float64[] mu_available_left       # adhesion coefficient available at the left contact at its slip speed (-)
-float64[] mu_available_right      # adhesion coefficient available at the right contact at its slip speed (-)
+float64[] mu_available_left       # available adhesion at the left contact: peak of its creep-force curve at this speed (-)
+float64[] mu_available_right      # available adhesion at the right contact: peak of its creep-force curve at this speed (-)
 float64[] slip_speed_left         # magnitude of the slip velocity at the left contact (m/s)
 float64[] slip_speed_right        # magnitude of the slip velocity at the right contact (m/s)

@@ -20,7 +20,7 @@ then projected from the wheelset frame onto the track frame through yaw psi and 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 _HALF_PI = 0.5 * math.pi
 
@@ -100,3 +100,41 @@ def project_to_track(fx: float, fy: float, psi: float, delta: float) -> tuple[fl
     """Wheelset-frame force to track frame (eqs 9-12, small yaw): (FX, FY)."""
     fy_h = fy * math.cos(delta)  # horizontal part of the contact-plane lateral force
     return fx - psi * fy_h, psi * fx + fy_h
+
+
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def peak_adhesion(
+    law: str, cond: Any, V: float, normal: float, f11: float, fy_lin: float = 0.0
+) -> float:
+    """The largest longitudinal force coefficient |Fx|/N the contact can give at speed V (-).
+
+    The available adhesion, which a perfect wheel slide protection would use: the maximum over
+    the longitudinal creepage gx of the saturated, falling-friction force (slip speed gx V),
+    with the linear lateral force fy_lin held. Golden-section search on log10(gx) in [-5, 0],
+    where the curve rises with gx to its peak and falls beyond it (falling friction).
+    """
+    if normal <= 0.0:
+        return 0.0
+
+    def coefficient(log_gx: float) -> float:
+        gx = 10.0**log_gx
+        fx_lin = f11 * gx
+        mu = cond.mu(gx * V)
+        q = saturation_factor(law, math.hypot(fx_lin, fy_lin), mu * normal, cond.kA, cond.kS)
+        return q * fx_lin / normal
+
+    lo, hi = -5.0, 0.0
+    a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+    fa, fb = coefficient(a), coefficient(b)
+    for _ in range(30):  # bracket shrinks to 0.618^30 x 5 = 3e-6 decades
+        if fa < fb:
+            lo, a, fa = a, b, fb
+            b = lo + _GOLDEN * (hi - lo)
+            fb = coefficient(b)
+        else:
+            hi, b, fb = b, a, fa
+            a = hi - _GOLDEN * (hi - lo)
+            fa = coefficient(a)
+    return max(fa, fb, coefficient(0.0))

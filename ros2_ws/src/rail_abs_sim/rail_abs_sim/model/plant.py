@@ -31,7 +31,7 @@ import numpy as np
 
 from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap
 from rail_abs_sim.model.brake import DeadTime, actuator_step, pressure_rate
-from rail_abs_sim.model.contact import polach_factor, she_factor
+from rail_abs_sim.model.contact import peak_adhesion, polach_factor, she_factor
 from rail_abs_sim.model.errors import InputError, IntegrationError
 from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
 from rail_abs_sim.model.params import VehicleParams
@@ -677,8 +677,8 @@ class Plant:
             force_y_right=col("FY_r"),
             normal_force_left=tuple(f.n_l for f in fs),
             normal_force_right=tuple(f.n_r for f in fs),
-            mu_available_left=tuple(f.mu_l for f in fs),
-            mu_available_right=tuple(f.mu_r for f in fs),
+            mu_available_left=self._peak_adhesion("l"),
+            mu_available_right=self._peak_adhesion("r"),
             slip_speed_left=col("w_l"),
             slip_speed_right=col("w_r"),
         )
@@ -689,6 +689,18 @@ class Plant:
             torque=tuple(pc * p.brake_gain for pc in self.pressure),
         )
         return PlantOutput(self.t, self.k, self.stopped, truth, brake, self.sensor_sample)
+
+    def _peak_adhesion(self, side: str) -> tuple[float, ...]:
+        """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
+        speed and normal force (contact.peak_adhesion), the ceiling a WSP can brake against."""
+        p, cond = self.params, self._cond
+        return tuple(
+            peak_adhesion(
+                p.saturation, cond, self.V, getattr(f, f"n_{side}"), p.f11,
+                -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
+            )
+            for f in self._forces
+        )  # fmt: skip
 
     @property
     def sensor_sample(self) -> AxleSpeedSample:
