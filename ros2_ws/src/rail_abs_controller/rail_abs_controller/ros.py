@@ -41,14 +41,19 @@ def ros_session(args: Sequence[str] | None) -> Iterator[None]:
         rclpy.try_shutdown()
 
 
-def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Create a node inside a ROS session and spin it on the single-threaded executor.
+def run_node(
+    make_node: Callable[[], Node],
+    body: Callable[[Any, MessageLoop], None],
+    args: Sequence[str] | None = None,
+) -> int:
+    """Create a node inside a ROS session and run body(node, loop) on the single-threaded executor.
 
-    Returns the process exit status: 0 on a clean stop, SIGINT and SIGTERM included, and 2 when
-    the node refused to start (its error message is printed to stderr).
+    Returns the process exit status: the node's `exit_code` (0 unless it says otherwise) on a
+    clean stop, SIGINT and SIGTERM included, and 2 when the node refused to start (its error
+    message is printed to stderr). The node is destroyed on every path, so nodes that hold
+    resources (the recorder's bag) release them in destroy_node().
     """
-    argv = sys.argv if args is None else args
-    with ros_session(argv):
+    with ros_session(sys.argv if args is None else args):
         try:
             node = make_node()
         except (ValueError, LookupError, OSError, InvalidParameterValueException) as exc:
@@ -57,13 +62,22 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            MessageLoop(node, executor).spin_until(lambda: bool(getattr(node, "done", False)))
+            body(node, MessageLoop(node, executor))
         except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+            node.get_logger().info("interrupted")
         finally:
             executor.remove_node(node)
             node.destroy_node()
-    return int(getattr(node, "exit_code", 0))
+        return int(getattr(node, "exit_code", 0))
+
+
+def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """run_node for nodes that only answer messages: until SIGINT, SIGTERM or `node.done`."""
+
+    def spin(node: Any, loop: MessageLoop) -> None:
+        loop.spin_until(lambda: bool(getattr(node, "done", False)))
+
+    return run_node(make_node, spin, args)
 
 
 def declare_float(

@@ -21,7 +21,6 @@ from dataclasses import fields
 from typing import Any
 
 from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -31,7 +30,7 @@ from rail_abs_controller.ros import (
     declare_bool,
     declare_float,
     declare_str,
-    ros_session,
+    run_node,
 )
 from rail_abs_msgs.msg import (
     AxleSpeed,
@@ -402,22 +401,7 @@ def _stamp(t_ns: int) -> Time:
 
 def main(args: Sequence[str] | None = None) -> int:
     """`ros2 run rail_abs_sim plant --ros-args -p scenario:=<file>`."""
-    with ros_session(sys.argv if args is None else args):
-        try:
-            node = PlantNode()
-        except (ValueError, OSError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            node.run(MessageLoop(node, executor))
-        except (KeyboardInterrupt, ExternalShutdownException):
-            node.get_logger().info("interrupted")
-        finally:
-            executor.remove_node(node)
-            node.destroy_node()
-        return node.exit_code
+    return run_node(PlantNode, PlantNode.run, args)
 
 
 if __name__ == "__main__":

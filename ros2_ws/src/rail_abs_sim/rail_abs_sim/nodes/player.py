@@ -16,7 +16,6 @@ from collections import defaultdict
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 
@@ -25,7 +24,7 @@ from rail_abs_controller.ros import (
     MessageLoop,
     declare_float,
     declare_str,
-    ros_session,
+    run_node,
 )
 from rail_abs_msgs.msg import BrakeCommand, SimStatus
 from rail_abs_sim import topics
@@ -138,28 +137,17 @@ class Player(Node):
         self.done = True
 
 
+def play(node: Player, loop: MessageLoop) -> None:
+    """Play the bag, then let the last messages leave before the process exits."""
+    node.play(loop)
+    linger = time.monotonic() + 0.5
+    while time.monotonic() < linger:
+        loop.spin_once(0.05)
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """`ros2 run rail_abs_sim player --ros-args -p bag:=<recorded bag>`."""
-    with ros_session(sys.argv if args is None else args):
-        try:
-            node = Player()
-        except (ValueError, OSError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            loop = MessageLoop(node, executor)
-            node.play(loop)
-            linger = time.monotonic() + 0.5  # let the last messages leave before exiting
-            while time.monotonic() < linger:
-                loop.spin_once(0.05)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            node.get_logger().info("interrupted")
-        finally:
-            executor.remove_node(node)
-            node.destroy_node()
-        return node.exit_code
+    return run_node(Player, play, args)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
@@ -29,12 +28,11 @@ from rail_abs_controller.ros import (
     declare_float,
     declare_int,
     declare_str,
-    ros_session,
+    run_node,
 )
 from rail_abs_msgs.msg import ControlTiming, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.bag import BagWriter, qos_profile
-from rail_abs_sim.bag.errors import BagError
 from rail_abs_sim.nodes.msgtypes import message_class
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time after the 4-byte CDR encapsulation
@@ -92,6 +90,13 @@ class Recorder(Node):
             )
         self.get_logger().info(f"recording {len(topics.TYPES)} topics into {bag_path}")
 
+    def destroy_node(self) -> None:
+        """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
+        if not self.bag.closed:
+            self.get_logger().info(f"closing bag {self.bag.path} with {self.bag.counts}")
+        self.bag.close()
+        super().destroy_node()
+
     def _writer_for(self, name: str, topic: str) -> Any:
         def write(data: bytes) -> None:
             self.bag.write_raw(name, stamp_ns(data), data)
@@ -145,30 +150,16 @@ class Recorder(Node):
         return problems
 
 
+def record(node: Recorder, loop: MessageLoop) -> None:
+    """Record until the end of the run has been checked (or a signal stops the process)."""
+    while not node.done:
+        loop.spin_once(0.05)
+        node.poll_end()
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """`ros2 run rail_abs_sim recorder --ros-args -p bag:=<folder>`."""
-    with ros_session(sys.argv if args is None else args):
-        try:
-            node = Recorder()
-        except (ValueError, BagError, OSError) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            loop = MessageLoop(node, executor)
-            while not node.done:
-                loop.spin_once(0.05)
-                node.poll_end()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            node.get_logger().info(
-                f"interrupted: closing bag {node.bag.path} with {node.bag.counts}"
-            )
-        finally:
-            node.bag.close()
-            executor.remove_node(node)
-            node.destroy_node()
-        return node.exit_code
+    return run_node(Recorder, record, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,80 @@
+"""The shipped scenarios through the graph, analysed from their bags; bad commands end to end."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
+from rail_abs_sim.analysis.metrics import compute_metrics
+from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.model.simulate import run as run_in_process
+from rail_abs_sim.supervision import COMMAND_CLAMPED, COMMAND_REJECTED, supervised_valve
+from support.graph_run import GRAPH_DT, SCENARIOS, run_graph
+
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+
+@pytest.mark.parametrize("name", ["gradient_curve", "low_adhesion_patch", "abs_off"])
+def test_shipped_scenario_through_the_graph(name, tmp_path):
+    result = run_graph(f"{name}.yaml", tmp_path / "run", "--dt", str(GRAPH_DT))
+    assert result.returncode == 0, result.stderr
+    bag = read_bag(tmp_path / "run" / "bag")
+    report = compute_metrics(bag)
+    assert report.value("messages_lost") == 0
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+    library = run_in_process(scenario, dt=GRAPH_DT, valve=supervised_valve(scenario.params.n_axles))
+    assert report.value("stopping_distance") == pytest.approx(library.stopping_distance, rel=1e-3)
+    state = bag["/rail/truth/state"]
+    locked = (np.maximum(state["omega_left"], state["omega_right"]).max(axis=1) <= 0.1) & (
+        state["v"] > 0.5
+    )
+    assert (report.value("wheel_lock_events") > 0) == bool(locked.any())
+    if scenario.controller is not None:  # the ABS keeps the wheel turning above its cut-out
+        assert not (locked & (state["v"] > 1.0)).any()
+
+
+class BadCommands(Controller):
+    """Sends NaN during [2, 2.5) s and twice the demand during [4, 4.5) s; the demand otherwise."""
+
+    NAME = "bad_commands"
+    PARAMETERS: dict = {}  # noqa: RUF012
+
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        pressure = inp.demand_pressure
+        if 2.0 <= inp.t < 2.5:
+            pressure = float("nan")
+        elif 4.0 <= inp.t < 4.5:
+            pressure = 2.0 * inp.demand_pressure
+        return ControllerOutput((pressure,), (MODE_APPLY,), inp.slip_resultant, True)
+
+
+def test_bad_commands_are_refused_or_clamped_counted_and_recorded(tmp_path):
+    scenario = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    scenario["controller"] = {"name": f"{__name__}:BadCommands"}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    tests = str(Path(__file__).parents[1])
+    extra = {
+        "PYTHONPATH": os.pathsep.join(
+            [str(Path(__file__).parent), tests, os.environ.get("PYTHONPATH", "")]
+        )
+    }
+    result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT), env_extra=extra)
+    assert result.returncode == 0, result.stderr
+    brake = read_bag(tmp_path / "run" / "bag")["/rail/brake/status"]
+    assert brake["commands_rejected"][-1] == 50  # 0.5 s at 100 Hz
+    assert brake["commands_clamped"][-1] == 50
+    kinds = [e["kind"] for events in brake["events"] for e in events]
+    assert kinds.count(COMMAND_REJECTED) == 1  # one event per burst
+    assert kinds.count(COMMAND_CLAMPED) == 1
+    demand = brake["demand_pressure"]
+    assert np.all(brake["pressure_command"][:, 0] <= demand + 1e-9), "a command above the demand"
+    assert np.all(np.isfinite(brake["pressure_command"]))
+    log = (tmp_path / "run" / "logs" / "plant.log").read_text()
+    assert log.count("refused command") == 1, "a burst must be logged once"
