@@ -36,12 +36,6 @@ class _FromScenario:
 
 FROM_SCENARIO: Any = _FromScenario()
 
-_BUILTIN_PLUGINS = {
-    "bang_bang": "rail_abs_controller.plugins.bang_bang:BangBang",
-    "rule_based": "rail_abs_controller.plugins.rule_based:RuleBased",
-}
-
-
 def clamp_to_demand(
     t: float, command: tuple[float, ...], demand_pressure: float
 ) -> tuple[float, ...]:
@@ -79,14 +73,11 @@ class RunResult:
 
 
 def load_controller(name: str, n_axles: int, params: dict[str, float] | None = None) -> Any:
-    """Instantiate a controller plugin: entry-point name or `module:Class` (plugin_loader), then
-    the shipped plugins by module path when the package is not installed (source tree)."""
+    """Instantiate a controller plugin by entry-point name or `module:Class` (plugin_loader)."""
     try:
         cls = plugin_loader.load(name)
     except PluginNotFoundError as err:
-        if name not in _BUILTIN_PLUGINS:
-            raise ScenarioError("controller.name", name, str(err)) from err
-        cls = plugin_loader.load(_BUILTIN_PLUGINS[name])
+        raise ScenarioError("controller.name", name, str(err)) from err
     return cls(n_axles, params or {})
 
 
