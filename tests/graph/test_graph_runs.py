@@ -181,3 +181,18 @@ def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):
     state = truth(read_bag(recorded))
     slip = np.maximum(state["creepage_resultant_left"], state["creepage_resultant_right"])[:, 0]
     assert divergence.step == int(np.flatnonzero(slip > 0.15)[0])
+
+
+def test_real_time_mode_runs_and_measures_latency(tmp_path):
+    result = run_graph("paper.yaml", tmp_path / "rt", "--dt", str(GRAPH_DT), "--mode", "realtime")
+    assert result.returncode == 0, result.stderr
+    bag = read_bag(tmp_path / "rt" / "bag")
+    timing = bag["/rail/sim/timing"]
+    assert len(timing) == len(truth(bag))
+    answered = np.isfinite(timing["latency"])
+    assert answered.any()  # how many answers beat the deadline depends on load: not asserted
+    assert (timing["latency"][answered] > 0.0).all()
+    assert truth(bag)["v"][-1] == 0.0
+    report = compute_metrics(bag)
+    assert report.value("messages_lost") == 0
+    assert report.value("wall_deadline_misses") == int(timing["deadline_miss"].sum())

@@ -132,3 +132,28 @@ def test_unreachable_package_index_is_named(tmp_path):
     assert result.returncode != 0
     assert "cannot reach the Python package index" in result.stderr
     assert not (root / ".stamps" / "lock").exists()
+
+
+@pytest.mark.slow
+def test_a_changed_msg_triggers_a_rebuild(tmp_path):
+    """In a copy of the checkout (sharing the venv): nothing changed, no build; a .msg edited, a
+    rebuild, whose generated code carries the edit."""
+    root = tmp_path / "repo"
+    (root / "ros2_ws").mkdir(parents=True)
+    for name in ("scripts", ".stamps"):
+        shutil.copytree(REPO / name, root / name)
+    shutil.copy(REPO / "requirements.lock", root / "requirements.lock")
+    for name in ("src", "install"):
+        shutil.copytree(REPO / "ros2_ws" / name, root / "ros2_ws" / name, symlinks=True)
+    (root / ".venv").symlink_to(REPO / ".venv")
+    env = dict(os.environ)
+    unchanged = run_setup(env["PATH"], root)
+    assert unchanged.returncode == 0, unchanged.stderr
+    assert "building" not in unchanged.stderr
+    msg = root / "ros2_ws/src/rail_abs_msgs/msg/BrakeDemand.msg"
+    msg.write_text(msg.read_text() + "# a comment added by the rebuild test\n")
+    changed = run_setup(env["PATH"], root)
+    assert changed.returncode == 0, changed.stderr
+    assert "building the workspace" in changed.stderr
+    installed = root / "ros2_ws/install/rail_abs_msgs/share/rail_abs_msgs/msg/BrakeDemand.msg"
+    assert "added by the rebuild test" in installed.read_text()
