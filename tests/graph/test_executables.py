@@ -7,6 +7,7 @@ import subprocess
 import time
 
 import pytest
+import yaml
 
 from rail_abs_sim.analysis.synthetic import write_synthetic_bag
 from support.graph_run import SCENARIOS
@@ -102,3 +103,31 @@ def test_recorder_never_overwrites_a_bag(tmp_path):
     )
     assert result.returncode != 0
     assert "exists already" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("edit", "named"),
+    [
+        ({"initial": {"speed": -3.0}}, "initial.speed"),
+        ({"controller": {"name": "bang_bang", "params": {"threshold": 2.0}}}, "threshold"),
+        ({"controller": {"name": "no_such_plugin"}}, "no_such_plugin"),
+        ({"adhesion": {"condition": "ice"}}, "adhesion.condition"),
+    ],
+)
+def test_runner_refuses_a_bad_scenario_before_starting_anything(edit, named, tmp_path):
+    scenario = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    scenario.update(edit)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    out = tmp_path / "run"
+    result = subprocess.run(
+        [str(executable("rail_abs_sim", "run_scenario")), str(path), "--out", str(out)],
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert named in result.stderr
+    assert not out.exists(), "nothing may start for a bad scenario"
