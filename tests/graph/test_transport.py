@@ -19,6 +19,19 @@ NODE = [sys.executable, "-m", "support.roundtrip_node"]
 CWD = Path(__file__).resolve().parents[1]
 
 
+def run_checker(types: list[str], env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    """The checking side of the round trip, to its end."""
+    return subprocess.run(
+        [*NODE, "check", *types],
+        cwd=CWD,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+
+
 def test_message_set_is_complete():
     names = {t.rsplit("/", 1)[1] for t in RAIL_TYPES}
     assert names == {
@@ -39,15 +52,7 @@ def test_every_message_type_crosses_processes_intact():
     types = [*RAIL_TYPES, "rosgraph_msgs/msg/Clock"]
     publisher = subprocess.Popen([*NODE, "publish", *types], cwd=CWD, env=env)
     try:
-        checker = subprocess.run(
-            [*NODE, "check", *types],
-            cwd=CWD,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        checker = run_checker(types, env)
     finally:
         publisher.send_signal(signal.SIGINT)
         publisher_rc = publisher.wait(timeout=20)
@@ -63,15 +68,7 @@ def test_two_graphs_on_one_host_do_not_see_each_other():
     types = ["rail_abs_msgs/msg/BrakeDemand"]
     publisher = subprocess.Popen([*NODE, "publish", *types], cwd=CWD, env=env_a)
     try:
-        same = subprocess.run(
-            [*NODE, "check", *types],
-            cwd=CWD,
-            env=env_a,
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
+        same = run_checker(types, env_a)
         other = subprocess.Popen(
             [*NODE, "check", *types],
             cwd=CWD,
