@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from rail_abs_sim.analysis.synthetic import write_synthetic_bag
+from rail_abs_sim.bag import read_bag
 from support.graph_run import SCENARIOS
 from support.ros_env import executable, isolated_env
 
@@ -131,3 +132,20 @@ def test_runner_refuses_a_bad_scenario_before_starting_anything(edit, named, tmp
     assert result.returncode == 2
     assert named in result.stderr
     assert not out.exists(), "nothing may start for a bad scenario"
+
+
+def test_recorder_closes_a_readable_bag_on_sigterm(tmp_path):
+    bag = tmp_path / "bag"
+    process = subprocess.Popen(
+        node_argv("rail_abs_sim", "recorder", {"bag": str(bag)}),
+        env=isolated_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    time.sleep(2.5)
+    process.send_signal(signal.SIGTERM)
+    output, _ = process.communicate(timeout=20)
+    assert process.returncode == 0, output
+    assert "closing bag" in output
+    assert read_bag(bag).message_count == 0
