@@ -62,6 +62,7 @@ install_venv() {
   if stamp_ok lock "$want"; then return 0; fi
   check_index
   say "installing pinned packages from requirements.lock"
+  export PIP_CACHE_DIR="$ROOT/.cache/pip"  # nothing written outside the repository
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$(grep -E '^pip==' "$ROOT/requirements.lock")"
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$ROOT/requirements.lock"
   "$VENV/bin/python" "$ROOT/scripts/patch_wheels.py" "$VENV" >&2
