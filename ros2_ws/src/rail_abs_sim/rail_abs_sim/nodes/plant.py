@@ -17,7 +17,7 @@ import sys
 import time
 from array import array
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -51,60 +51,72 @@ _TRUTH_ARRAYS = tuple(f.name for f in fields(TruthSample) if f.type == "tuple[fl
 _TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
 
 
+@dataclass(frozen=True)
+class PlantNodeParams:
+    """The plant node's ROS parameters (the vehicle's come from the scenario file)."""
+
+    scenario: str  # scenario YAML file
+    mode: str  # lockstep | realtime
+    expect_controller: bool  # a controller answers each state (False: ABS off)
+    expect_recorder: bool  # wait for a recorder before the first step
+    answer_timeout: float  # lock-step wall wait for one answer (s)
+    start_timeout: float  # wall wait for the graph to connect (s)
+    settle_time: float  # wall wait after the graph connected (s)
+    progress_period: float  # simulated time between progress lines (s)
+    dt: float  # control period overriding the scenario's, 0 keeps it (s)
+    supervision: SupervisionParams
+
+
+def declare_parameters(node: Node) -> PlantNodeParams:
+    """Declare every plant parameter with its description and range; refuse bad values."""
+    f = declare_float
+    params = PlantNodeParams(
+        scenario=declare_str(node, "scenario", "", "scenario YAML file"),
+        mode=declare_str(node, "mode", "lockstep", "lockstep | realtime"),
+        expect_controller=declare_bool(
+            node, "expect_controller", True, "a controller answers each state (False: ABS off)"
+        ),
+        expect_recorder=declare_bool(
+            node, "expect_recorder", False, "wait for a recorder before the first step"
+        ),
+        answer_timeout=f(node, "answer_timeout", 2.0, "lock-step wall wait for one answer (s)",
+                         0.0, 600.0),
+        start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
+                        0.0, 3600.0),
+        settle_time=f(node, "settle_time", 0.5, "wall wait after the graph connected (s)",
+                      0.0, 60.0),
+        progress_period=f(node, "progress_period", 1.0,
+                          "simulated time between progress lines (s)", 0.0, 3600.0),
+        dt=f(node, "dt", 0.0, "control period overriding the scenario's; 0 keeps it (s)",
+             0.0, 1.0),
+        supervision=SupervisionParams(
+            command_timeout=f(node, "command_timeout", 0.1,
+                              "age at which a command is stale (s)", 1e-6, 60.0),
+            max_vent_time=f(node, "max_vent_time", 7.0, "longest continuous venting (s)",
+                            1e-3, 600.0),
+            vent_fraction=f(node, "vent_fraction", 0.5,
+                            "venting: command below this x demand (-)", 0.0, 1.0),
+        ),
+    )  # fmt: skip
+    if params.mode not in ("lockstep", "realtime"):
+        msg = f"parameter mode = {params.mode!r}: allowed lockstep | realtime"
+        raise ValueError(msg)
+    if not params.scenario:
+        msg = "parameter scenario = '': give the scenario file, e.g. -p scenario:=paper.yaml"
+        raise ValueError(msg)
+    return params
+
+
 class PlantNode(Node):
     """Thin adapter: callbacks store the latest messages, the step loop consumes them."""
 
     def __init__(self) -> None:
         super().__init__("plant")
-        path = declare_str(self, "scenario", "", "scenario YAML file")
-        self.mode = declare_str(self, "mode", "lockstep", "lockstep | realtime")
-        self.expect_controller = declare_bool(
-            self, "expect_controller", True, "a controller answers each state (False: ABS off)"
-        )
-        self.expect_recorder = declare_bool(
-            self, "expect_recorder", False, "wait for a recorder before the first step"
-        )
-        self.answer_timeout = declare_float(
-            self,
-            "answer_timeout",
-            2.0,
-            "lock-step wall wait for an answer to one state (s)",
-            0.0,
-            600.0,
-        )
-        self.start_timeout = declare_float(
-            self, "start_timeout", 60.0, "wall wait for the graph to connect (s)", 0.0, 3600.0
-        )
-        self.settle_time = declare_float(
-            self, "settle_time", 0.5, "wall wait after the graph connected (s)", 0.0, 60.0
-        )
-        self.progress_period = declare_float(
-            self, "progress_period", 1.0, "simulated time between progress lines (s)", 0.0, 3600.0
-        )
-        supervision = SupervisionParams(
-            command_timeout=declare_float(
-                self, "command_timeout", 0.1, "age at which a command is stale (s)", 1e-6, 60.0
-            ),
-            max_vent_time=declare_float(
-                self, "max_vent_time", 7.0, "longest continuous venting (s)", 1e-3, 600.0
-            ),
-            vent_fraction=declare_float(
-                self, "vent_fraction", 0.5, "venting: command below this x demand (-)", 0.0, 1.0
-            ),
-        )
-        if self.mode not in ("lockstep", "realtime"):
-            msg = f"parameter mode = {self.mode!r}: allowed lockstep | realtime"
-            raise ValueError(msg)
-        if not path:
-            msg = "parameter scenario = '': give the scenario file, e.g. -p scenario:=paper.yaml"
-            raise ValueError(msg)
-        dt = declare_float(
-            self, "dt", 0.0, "control period overriding the scenario's; 0 keeps it (s)", 0.0, 1.0
-        )
-        scenario = load_scenario(path)
-        self.scenario = scenario.replace(dt=dt) if dt > 0.0 else scenario
+        self.params = params = declare_parameters(self)
+        scenario = load_scenario(params.scenario)
+        self.scenario = scenario.replace(dt=params.dt) if params.dt > 0.0 else scenario
         self.model = Plant.from_scenario(self.scenario)
-        self.supervisor = Supervisor(self.model.n_axles, supervision)
+        self.supervisor = Supervisor(self.model.n_axles, params.supervision)
         self.dt_ns = round(self.scenario.dt * 1e9)
         self.exit_code = 0
         self._commands: dict[int, BrakeCommand] = {}
@@ -195,18 +207,19 @@ class PlantNode(Node):
         msg.header.stamp = _stamp(step * self.dt_ns)
         msg.step = step
         msg.latency = float(self._latency.pop(step, math.nan))
+        self._sent_wall.pop(step, None)  # unanswered steps leave nothing behind
         msg.deadline_miss = missed
         self._publish(topics.TIMING, msg)
 
     # ---------------------------------------------------------------- the step loop
 
     def answered(self, step: int) -> bool:
-        command_ok = not self.expect_controller or step in self._commands
+        command_ok = not self.params.expect_controller or step in self._commands
         return command_ok and step in self._demands
 
     def valve_for(self, step: int, t: float, demand_pressure: float) -> tuple[float, ...]:
         """Supervised valve commands for the period after step (ABS off: the demand itself)."""
-        if not self.expect_controller:
+        if not self.params.expect_controller:
             self._valve = None
             return (demand_pressure,) * self.model.n_axles
         command = self._latest_command(step)
@@ -240,10 +253,10 @@ class PlantNode(Node):
 
     def wait_for_graph(self, loop: MessageLoop) -> bool:
         """Wait until driver, controller and recorder are connected; False on timeout."""
-        deadline = time.monotonic() + self.start_timeout
+        deadline = time.monotonic() + self.params.start_timeout
         while time.monotonic() < deadline:
             if self._graph_ready():
-                settle = time.monotonic() + self.settle_time
+                settle = time.monotonic() + self.params.settle_time
                 while time.monotonic() < settle:
                     loop.spin_once(timeout_sec=0.01)
                 return True
@@ -257,11 +270,11 @@ class PlantNode(Node):
             or pubs[topics.TRUTH].get_subscription_count() < 1
         ):
             return False
-        if self.expect_controller and self.count_publishers(topics.COMMAND) < 1:
+        if self.params.expect_controller and self.count_publishers(topics.COMMAND) < 1:
             return False
-        if self.expect_controller and pubs[topics.BRAKE_STATUS].get_subscription_count() < 1:
+        if self.params.expect_controller and pubs[topics.BRAKE_STATUS].get_subscription_count() < 1:
             return False
-        return not self.expect_recorder or all(
+        return not self.params.expect_recorder or all(
             pub.get_subscription_count() >= 1 for pub in pubs.values()
         )
 
@@ -282,7 +295,7 @@ class PlantNode(Node):
 
         After one miss the plant stops waiting (a dead controller would otherwise cost the
         timeout at every step) until an answer arrives on time again."""
-        deadline = time.monotonic() + (0.0 if self._missed else self.answer_timeout)
+        deadline = time.monotonic() + (0.0 if self._missed else self.params.answer_timeout)
         while not self.answered(step):
             if self._peer_gone() or time.monotonic() >= deadline:
                 loop.spin_once(timeout_sec=0.0)
@@ -295,16 +308,18 @@ class PlantNode(Node):
         self._missed = not answered
 
     def _peer_gone(self) -> bool:
-        gone_controller = self.expect_controller and self.count_publishers(topics.COMMAND) == 0
+        gone_controller = (
+            self.params.expect_controller and self.count_publishers(topics.COMMAND) == 0
+        )
         return gone_controller or self.count_publishers(topics.DEMAND) == 0
 
     def run(self, loop: MessageLoop) -> None:
         self.get_logger().info("waiting for the graph to connect")
         if not self.wait_for_graph(loop):
-            self.fail(f"graph did not connect within {self.start_timeout} s")
+            self.fail(f"graph did not connect within {self.params.start_timeout} s")
             return
-        self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.mode)
-        self.get_logger().info(f"running {self.scenario.name!r} in {self.mode} mode")
+        self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.params.mode)
+        self.get_logger().info(f"running {self.scenario.name!r} in {self.params.mode} mode")
         out = self.model.observe()
         period = self.scenario.dt
         next_tick = time.monotonic()
@@ -316,14 +331,14 @@ class PlantNode(Node):
                 self.publish_timing(*timing)
             if out.t >= next_progress - 1e-12:
                 self.progress(out)
-                next_progress += self.progress_period or math.inf
+                next_progress += self.params.progress_period or math.inf
             end = self.end_reason(out)
-            if self.mode == "lockstep":
+            if self.params.mode == "lockstep":
                 self.wait_for_answer(loop, out.k)
             else:
                 next_tick += period
                 self.spin_until(loop, next_tick)
-            timing = (out.k, self.expect_controller and out.k not in self._commands)
+            timing = (out.k, self.params.expect_controller and out.k not in self._commands)
             demand = self.demand_for(out.k)
             if end is not None:
                 self.publish_timing(*timing)
