@@ -8,7 +8,8 @@ Prints, each measured in this run:
    log line), and over the runner's whole wall time, start-up included;
 2. the graph's cycle time (loop wall time per step) against a bare rclpy ping-pong round trip
    between two processes (bench/pingpong.py), and their ratio;
-3. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
+3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
+4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
 """
 
@@ -91,6 +92,19 @@ def graph_run(out: Path, mode: str, domain: int) -> tuple[float, float, Path]:
     return stamps["run over"] - stamps["running"], wall, out
 
 
+def replay(bag: Path, out: Path, domain: int) -> float:
+    """Wall time of replay_bag on a recorded run (it must reproduce every command)."""
+    start = time.perf_counter()
+    subprocess.run(
+        ["replay_bag", str(bag), "--out", str(out), "--domain-id", str(domain)],
+        env=env(domain),
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--round-trips", type=int, default=2000)
@@ -121,6 +135,11 @@ def main() -> None:
             f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
         )
         print(f"  ratio cycle / ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
+        replay_wall = replay(run / "bag", Path(tmp) / "replay", 94)
+        print(
+            f"lock-step playback into bang_bang: {sim_time / replay_wall:.2f}x real time "
+            f"(whole replay_bag run, start-up included: {replay_wall:.2f} s)"
+        )
         _, _, rt_run = graph_run(Path(tmp) / "realtime", "realtime", 93)
         timing = read_bag(rt_run / "bag")["/rail/sim/timing"]
         latency = timing["latency"][np.isfinite(timing["latency"])]
