@@ -103,11 +103,9 @@ def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argpa
 def _guarded(action: Callable[[], int]) -> int:
     try:
         return action()
-    except BagError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as err:
-        print(f"error: {err}", file=sys.stderr)
+    except (BagError, OSError) as err:
+        hint = " (on the command line: --partial)" if "partial=True" in str(err) else ""
+        print(f"error: {err}{hint}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as err:
         print(f"internal error: {type(err).__name__}: {err}", file=sys.stderr)
