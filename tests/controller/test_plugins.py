@@ -26,7 +26,7 @@ from rail_abs_controller.plugins.rule_based import RuleBased
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run
-from support.graph_run import SCENARIOS, run_graph
+from support.graph_run import SCENARIOS, explain, run_graph
 
 DEMAND = 3.0e5  # Pa
 R0 = 0.42  # m
@@ -156,7 +156,7 @@ def test_own_controller_through_the_graph(tmp_path):
     tests = str(Path(__file__).parents[1])
     extra = {"PYTHONPATH": os.pathsep.join([here, tests, os.environ.get("PYTHONPATH", "")])}
     result = run_graph(str(path), tmp_path / "run", "--dt", "0.01", env_extra=extra)
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
     bag = read_bag(tmp_path / "run" / "bag")
     assert set(bag["/rail/abs/status"]["controller"]) == {"half_demand"}
     command, demand = bag["/rail/brake/command"], bag["/rail/brake/demand"]

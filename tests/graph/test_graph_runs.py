@@ -19,6 +19,7 @@ from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
 from support.graph_run import (
     GRAPH_DT,
     SCENARIOS,
+    explain,
     kill,
     pid_of,
     replay_graph,
@@ -42,7 +43,7 @@ TIMED_TOPICS = {"/rail/sim/timing"}  # wall-clock measurements: differ between r
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper") / "run"
     result = run_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
-    assert result.returncode == 0, result.stderr + result.stdout
+    assert result.returncode == 0, result.stderr + result.stdout + explain(out)
     return out, result
 
 
@@ -131,7 +132,7 @@ def test_killed_controller_falls_back_to_the_driver(tmp_path):
     finally:
         if runner.poll() is None:
             runner.kill()
-    assert runner.returncode == 3, stderr
+    assert runner.returncode == 3, stderr + explain(out)
     assert "controller died" in stderr
     bag = read_bag(out / "bag")
     state = truth(bag)

@@ -15,7 +15,7 @@ from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
 from rail_abs_sim.supervision import COMMAND_CLAMPED, COMMAND_REJECTED, supervised_valve
-from support.graph_run import GRAPH_DT, SCENARIOS, run_graph
+from support.graph_run import GRAPH_DT, SCENARIOS, explain, run_graph
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -23,7 +23,7 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 @pytest.mark.parametrize("name", ["gradient_curve", "low_adhesion_patch", "abs_off"])
 def test_shipped_scenario_through_the_graph(name, tmp_path):
     result = run_graph(f"{name}.yaml", tmp_path / "run", "--dt", str(GRAPH_DT))
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
     bag = read_bag(tmp_path / "run" / "bag")
     report = compute_metrics(bag)
     assert report.value("messages_lost") == 0
@@ -66,7 +66,7 @@ def test_bad_commands_are_refused_or_clamped_counted_and_recorded(tmp_path):
         )
     }
     result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT), env_extra=extra)
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
     brake = read_bag(tmp_path / "run" / "bag")["/rail/brake/status"]
     assert brake["commands_rejected"][-1] == 50  # 0.5 s at 100 Hz
     assert brake["commands_clamped"][-1] == 50

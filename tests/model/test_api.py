@@ -178,8 +178,10 @@ def test_graph_rate_run_is_close_to_the_1_khz_run():
     scenario = load_scenario(SCENARIOS / "paper.yaml")
     fast = run(scenario)
     graph_rate = run(scenario, dt=0.01)
-    print(f"paper at 1 kHz {fast.stopping_distance:.2f} m, at 100 Hz "
-          f"{graph_rate.stopping_distance:.2f} m")
+    print(
+        f"paper at 1 kHz {fast.stopping_distance:.2f} m, at 100 Hz "
+        f"{graph_rate.stopping_distance:.2f} m"
+    )
     assert graph_rate.end_reason == "stopped"
     assert graph_rate.stopping_distance == pytest.approx(fast.stopping_distance, rel=0.05)
 

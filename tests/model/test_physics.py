@@ -250,8 +250,9 @@ def test_inlined_wheelset_forces_match_the_readable_modules(law, state):
 
 def test_load_transfer_follows_the_creep_force_not_the_gradient():
     downhill = {"segments": [{"kind": "straight", "length": 5000.0, "gradient": -0.03}]}
-    coasting = Plant.from_scenario(make_scenario(track=downhill,
-                                                 vehicle={"preset": "lrv", "overrides": {}}))
+    coasting = Plant.from_scenario(
+        make_scenario(track=downhill, vehicle={"preset": "lrv", "overrides": {}})
+    )
     for _ in range(200):
         coasting.advance((0.0, 0.0))
     front, rear = coasting.forces

@@ -293,21 +293,22 @@ def test_abs_off_locks_and_stops_longer_than_bang_bang_on_wet():
 
 def test_stepper_matches_rhs_integrated_by_scipy():
     """Numerics cross-check: Plant's semi-implicit stepper against rhs() with LSODA."""
-    scenario = load_scenario(SCENARIOS / "paper.yaml").replace(
-        params=P.replace(dead_time=0.0)
-    )
+    scenario = load_scenario(SCENARIOS / "paper.yaml").replace(params=P.replace(dead_time=0.0))
     plant = Plant.from_scenario(scenario)
     x = plant.state_vector()
     u = np.array([4.0e5])
     for _ in range(1500):
         plant.advance(u)
-    sol = solve_ivp(rhs, (0.0, 1.5), x, method="LSODA", args=(u, plant.context), rtol=1e-8,
-                    atol=1e-10)
+    sol = solve_ivp(
+        rhs, (0.0, 1.5), x, method="LSODA", args=(u, plant.context), rtol=1e-8, atol=1e-10
+    )
     assert sol.success, sol.message
     ref = sol.y[:, -1]
     got = plant.state_vector()
-    print(f"stepper vs LSODA at 1.5 s: V {got[1]:.6f} / {ref[1]:.6f}, omega {got[6]:.5f} / "
-          f"{ref[6]:.5f}, p {got[8]:.1f} / {ref[8]:.1f}")
+    print(
+        f"stepper vs LSODA at 1.5 s: V {got[1]:.6f} / {ref[1]:.6f}, omega {got[6]:.5f} / "
+        f"{ref[6]:.5f}, p {got[8]:.1f} / {ref[8]:.1f}"
+    )
     assert got[1] == pytest.approx(ref[1], rel=1e-3)
     assert got[6] == pytest.approx(ref[6], rel=2e-3)
     assert got[8] == pytest.approx(ref[8], rel=1e-3)
@@ -319,20 +320,39 @@ def test_stepper_settles_on_the_linear_curving_line_after_a_transition():
     cant = math.asin(0.1 / 1.435)
     scenario = make_scenario(
         overrides={"saturation": "linear"},
-        track={"segments": [
-            {"kind": "straight", "length": 20.0},
-            {"kind": "clothoid", "length": 60.0, "radius": R, "direction": "right", "cant": cant},
-            {"kind": "curve", "length": 2000.0, "radius": R, "direction": "right", "cant": cant},
-        ]},
+        track={
+            "segments": [
+                {"kind": "straight", "length": 20.0},
+                {
+                    "kind": "clothoid",
+                    "length": 60.0,
+                    "radius": R,
+                    "direction": "right",
+                    "cant": cant,
+                },
+                {
+                    "kind": "curve",
+                    "length": 2000.0,
+                    "radius": R,
+                    "direction": "right",
+                    "cant": cant,
+                },
+            ]
+        },
         initial={"speed": 22.22},
-        driver={"p_full_service": 3.0e5, "p_emergency": 4.0e5,
-                "steps": [{"time": 0.0, "demand": 0.0}]},
+        driver={
+            "p_full_service": 3.0e5,
+            "p_emergency": 4.0e5,
+            "steps": [{"time": 0.0, "demand": 0.0}],
+        },
     )
     plant = Plant.from_scenario(scenario)
     while plant.s < 400.0:
         plant.advance((0.0,))
     y_lin, psi_lin = lateral.steady_state(plant.params, plant.V, -1.0 / R, cant)
-    print(f"curving line after the transition: y {plant.y[0] * 1e3:.4f} vs {y_lin * 1e3:.4f} mm, "
-          f"psi {plant.psi[0] * 1e3:.4f} vs {psi_lin * 1e3:.4f} mrad")
+    print(
+        f"curving line after the transition: y {plant.y[0] * 1e3:.4f} vs {y_lin * 1e3:.4f} mm, "
+        f"psi {plant.psi[0] * 1e3:.4f} vs {psi_lin * 1e3:.4f} mrad"
+    )
     assert plant.y[0] == pytest.approx(y_lin, rel=0.01)
     assert plant.psi[0] == pytest.approx(psi_lin, rel=0.01)

@@ -90,3 +90,13 @@ def replay_graph(bag: Path, out: Path, *extra: str, timeout: float = 300.0):
     return subprocess.run(
         argv, env=env, capture_output=True, text=True, timeout=timeout, check=False
     )
+
+
+def explain(out: Path, lines: int = 15) -> str:
+    """The last lines of every node's log in a run folder, for an assertion message."""
+    logs = sorted((out / "logs").glob("*.log")) if (out / "logs").exists() else []
+    parts = []
+    for log in logs:
+        tail = [line for line in log.read_text().splitlines() if not line.startswith("progress")]
+        parts.append(f"--- {log.name}\n" + "\n".join(tail[-lines:]))
+    return "\n".join(parts)

@@ -4,7 +4,7 @@ Messages arrive as raw CDR (`raw=True`) and go to the bag untouched; the bag tim
 stamp in its header (or the Clock message's time), read straight from the CDR, so bags of two
 lock-step runs are identical. The recorder closes the bag on the plant's end-of-run status, on
 SIGINT and on SIGTERM. At the end of a run it checks that every plant topic holds as many messages
-as the plant published and, in lock-step, at least as many commands as reached the plant in time
+as the plant published and, in lock-step, every command that reached the plant in time
 (rail/sim/timing says which did); a mismatch exits non-zero.
 """
 
@@ -30,7 +30,7 @@ from rail_abs_controller.ros import (
     declare_str,
     run_node,
 )
-from rail_abs_msgs.msg import ControlTiming, SimStatus
+from rail_abs_msgs.msg import BrakeCommand, ControlTiming, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.bag import BagWriter, qos_profile
 from rail_abs_sim.nodes.msgtypes import message_class
@@ -76,7 +76,11 @@ class Recorder(Node):
         self.done = False
         self.exit_code = 0
         self.final: SimStatus | None = None
-        self.commands_received = 0  # commands the plant got in time, from rail/sim/timing
+        # steps whose command reached the plant in time, or not, from rail/sim/timing; and the
+        # steps whose command is in the bag
+        self._received: set[int] = set()
+        self._missed: set[int] = set()
+        self._recorded: set[int] = set()
         self._final_wall = 0.0
         namespace = self.get_namespace()
         self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
@@ -102,11 +106,11 @@ class Recorder(Node):
             self.bag.write_raw(name, stamp_ns(data), data)
             if topic == topics.SIM_STATUS:
                 self._on_status(data)
-            elif (
-                topic == topics.TIMING
-                and not deserialize_message(data, ControlTiming).deadline_miss
-            ):
-                self.commands_received += 1
+            elif topic == topics.TIMING:
+                timing = deserialize_message(data, ControlTiming)
+                (self._missed if timing.deadline_miss else self._received).add(timing.step)
+            elif topic == topics.COMMAND:
+                self._recorded.add(deserialize_message(data, BrakeCommand).answers_step)
 
         return write
 
@@ -142,12 +146,28 @@ class Recorder(Node):
         for name, sent in zip(self.final.topics, self.final.published, strict=True):
             if counts.get(name, 0) != sent:
                 problems.append(f"{name}: {counts.get(name, 0)} in bag, plant published {sent}")
-        commands = counts[self._names[topics.COMMAND]]
-        if self.lockstep and commands < self.commands_received:
-            problems.append(
-                f"{commands} commands in bag, the plant received {self.commands_received}"
-            )
+        if self.lockstep:
+            problems += self._unrecorded_commands()
         return problems
+
+    def _unrecorded_commands(self) -> list[str]:
+        """Commands the plant got that the bag lacks, except a dying controller's last one.
+
+        A controller killed while sending reaches some readers and not others; its command for
+        step k then reached the plant but never the recorder, and no answer came for step k + 1.
+        That case is reported as a warning; any other gap is a loss."""
+        gaps = sorted(self._received - self._recorded)
+        unexplained = [k for k in gaps if k + 1 not in self._missed]
+        for k in gaps:
+            if k not in unexplained:
+                self.get_logger().warning(
+                    f"command for step {k} reached the plant, not the recorder: its sender "
+                    f"stopped answering right after (it died while sending)",
+                    once=True,
+                )
+        if not unexplained:
+            return []
+        return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
 
 
 def record(node: Recorder, loop: MessageLoop) -> None:
