@@ -17,7 +17,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerGuardCondition
+from rclpy.signals import SignalHandlerGuardCondition, SignalHandlerOptions
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -29,12 +29,15 @@ LOSSLESS_QOS = QoSProfile(
 
 
 @contextmanager
-def ros_session(args: Sequence[str] | None) -> Iterator[None]:
+def ros_session(args: Sequence[str] | None, own_signals: bool = False) -> Iterator[None]:
     """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None).
 
+    own_signals: rclpy installs no SIGINT/SIGTERM handlers; the caller handles them (the
+    recorder does, to drain its queues into the bag before the context goes down).
     SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where."""
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    rclpy.init(args=list(args) if args is not None else None)
+    options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
+    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=options)
     try:
         yield
     finally:
@@ -45,6 +48,7 @@ def run_node(
     make_node: Callable[[], Node],
     body: Callable[[Any, MessageLoop], None],
     args: Sequence[str] | None = None,
+    own_signals: bool = False,
 ) -> int:
     """Create a node inside a ROS session and run body(node, loop) on the single-threaded executor.
 
@@ -53,7 +57,7 @@ def run_node(
     message is printed to stderr). The node is destroyed on every path, so nodes that hold
     resources (the recorder's bag) release them in destroy_node().
     """
-    with ros_session(sys.argv if args is None else args):
+    with ros_session(sys.argv if args is None else args, own_signals):
         try:
             node = make_node()
         except (ValueError, LookupError, OSError, InvalidParameterValueException) as exc:
@@ -64,7 +68,8 @@ def run_node(
         try:
             body(node, MessageLoop(node, executor))
         except (KeyboardInterrupt, ExternalShutdownException):
-            node.get_logger().info("interrupted")
+            # the context is shut down: rosout is gone, so say it on stderr
+            print(f"[{node.get_name()}] interrupted", file=sys.stderr)
         finally:
             executor.remove_node(node)
             node.destroy_node()

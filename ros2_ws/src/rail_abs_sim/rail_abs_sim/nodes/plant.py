@@ -79,7 +79,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         expect_recorder=declare_bool(
             node, "expect_recorder", False, "wait for a recorder before the first step"
         ),
-        answer_timeout=f(node, "answer_timeout", 2.0, "lock-step wall wait for one answer (s)",
+        answer_timeout=f(node, "answer_timeout", 10.0, "lock-step wall wait for one answer (s)",
                          0.0, 600.0),
         start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
                         0.0, 3600.0),
@@ -264,19 +264,25 @@ class PlantNode(Node):
         return False
 
     def _graph_ready(self) -> bool:
-        pubs = self._pubs
-        if (
-            self.count_publishers(topics.DEMAND) < 1
-            or pubs[topics.TRUTH].get_subscription_count() < 1
-        ):
-            return False
-        if self.params.expect_controller and self.count_publishers(topics.COMMAND) < 1:
-            return False
-        if self.params.expect_controller and pubs[topics.BRAKE_STATUS].get_subscription_count() < 1:
-            return False
-        return not self.params.expect_recorder or all(
-            pub.get_subscription_count() >= 1 for pub in pubs.values()
-        )
+        """Every node is there, and every reader of the answers too, so that the first answers
+        go out at once (the driver and controller wait for their readers before answering)."""
+        controller, recorder = self.params.expect_controller, self.params.expect_recorder
+        truth_readers = 1 + controller + recorder  # driver, controller, recorder
+        demand_readers = 1 + controller + recorder  # plant, controller, recorder
+        checks = [
+            self._pubs[topics.TRUTH].get_subscription_count() >= truth_readers,
+            self.count_publishers(topics.DEMAND) >= 1,
+            self.count_subscribers(topics.DEMAND) >= demand_readers,
+        ]
+        if controller:
+            checks += [
+                self.count_publishers(topics.COMMAND) >= 1,
+                self.count_subscribers(topics.COMMAND) >= 1 + recorder,  # plant, recorder
+                self._pubs[topics.BRAKE_STATUS].get_subscription_count() >= 1 + recorder,
+            ]
+        if recorder:
+            checks += [pub.get_subscription_count() >= 1 for pub in self._pubs.values()]
+        return all(checks)
 
     def end_reason(self, out: PlantOutput) -> tuple[int, str] | None:
         end = self.scenario.end

@@ -11,6 +11,7 @@ as the plant published and, in lock-step, every command that reached the plant i
 from __future__ import annotations
 
 import os
+import signal
 import struct
 import sys
 import time
@@ -53,7 +54,12 @@ class Recorder(Node):
         compression = declare_bool(self, "compression", True, "zstd-compress MCAP chunks")
         self.lockstep = declare_bool(self, "lockstep", True, "expect one command per state")
         self.grace = declare_float(
-            self, "grace", 5.0, "wall time to wait for missing messages at the end (s)", 0.0, 60.0
+            self,
+            "grace",
+            5.0,
+            "at the end, give up on missing messages after this long with none arriving (s)",
+            0.0,
+            600.0,
         )
         self.linger = declare_float(
             self, "linger", 0.3, "wall time to keep recording after the end status (s)", 0.0, 60.0
@@ -82,6 +88,7 @@ class Recorder(Node):
         self._missed: set[int] = set()
         self._recorded: set[int] = set()
         self._final_wall = 0.0
+        self._last_message_wall = 0.0
         namespace = self.get_namespace()
         self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
         for topic, msgtype in topics.TYPES.items():
@@ -96,14 +103,15 @@ class Recorder(Node):
 
     def destroy_node(self) -> None:
         """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
-        if not self.bag.closed:
-            self.get_logger().info(f"closing bag {self.bag.path} with {self.bag.counts}")
+        if not self.bag.closed:  # stderr: after a signal the context, and rosout, are gone
+            print(f"[recorder] closing bag {self.bag.path} with {self.bag.counts}", file=sys.stderr)
         self.bag.close()
         super().destroy_node()
 
     def _writer_for(self, name: str, topic: str) -> Any:
         def write(data: bytes) -> None:
             self.bag.write_raw(name, stamp_ns(data), data)
+            self._last_message_wall = time.monotonic()
             if topic == topics.SIM_STATUS:
                 self._on_status(data)
             elif topic == topics.TIMING:
@@ -121,15 +129,16 @@ class Recorder(Node):
             self._final_wall = time.monotonic()
 
     def poll_end(self) -> None:
-        """After the plant's final status: wait for in-flight messages, then close and verify."""
+        """After the plant's final status: linger for in-flight answers, drain the queues while
+        messages still arrive, then close and verify."""
         if self.final is None:
             return
-        waited = time.monotonic() - self._final_wall
-        if waited < self.linger:
+        now = time.monotonic()
+        if now - self._final_wall < self.linger:
             return  # answers from other nodes may still be in flight
         missing = self.missing()
-        if missing and waited < self.grace:
-            return
+        if missing and now - self._last_message_wall < self.grace:
+            return  # still catching up with its queues
         self.bag.close()
         if missing:
             self.get_logger().error(f"bag {self.bag.path} lost messages: {'; '.join(missing)}")
@@ -171,15 +180,24 @@ class Recorder(Node):
 
 
 def record(node: Recorder, loop: MessageLoop) -> None:
-    """Record until the end of the run has been checked (or a signal stops the process)."""
-    while not node.done:
+    """Record until the end of the run has been checked, or until SIGINT or SIGTERM; then take
+    what the queues still hold into the bag before it closes."""
+    stop: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    while not node.done and not stop:
         loop.spin_once(0.05)
         node.poll_end()
+    if stop:
+        drained = 0
+        while (taken := loop.spin_once(0.0)) > 0:
+            drained += taken
+        print(f"[recorder] signal {stop[0]}: {drained} queued message(s) drained", file=sys.stderr)
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """`ros2 run rail_abs_sim recorder --ros-args -p bag:=<folder>`."""
-    return run_node(Recorder, record, args)
+    return run_node(Recorder, record, args, own_signals=True)
 
 
 if __name__ == "__main__":
