@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 import yaml
@@ -26,6 +27,29 @@ def node_argv(package: str, name: str, params: dict[str, str]) -> list[str]:
     return argv
 
 
+STARTED = {  # what each node logs once it handles signals
+    "plant": "waiting for the graph",
+    "driver": "driver profile",
+    "recorder": "recording",
+    "player": "playing",
+    "bang_bang": "controller plugin",
+    "controller_host": "controller plugin",
+}
+
+
+def start(argv: list[str], log: Path, marker: str, timeout: float = 60.0) -> subprocess.Popen:
+    """Start a node with its output in log; return once the log shows marker."""
+    process = subprocess.Popen(
+        argv, env=isolated_env(), stdout=log.open("w"), stderr=subprocess.STDOUT, text=True
+    )
+    deadline = time.monotonic() + timeout
+    while marker not in log.read_text():
+        assert process.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, f"no {marker!r} in {timeout} s: {log.read_text()}"
+        time.sleep(0.05)
+    return process
+
+
 def nodes(tmp_path):
     return {
         "plant": ("rail_abs_sim", "plant", {"scenario": PAPER}),
@@ -45,18 +69,11 @@ def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
     assert executable(package, name).exists()
     if node == "player":
         write_synthetic_bag(tmp_path / "recorded")
-    process = subprocess.Popen(
-        node_argv(package, name, params),
-        env=isolated_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    time.sleep(2.5)
-    assert process.poll() is None, process.communicate()[0]
+    log = tmp_path / "node.log"
+    process = start(node_argv(package, name, params), log, STARTED[node])
     process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=20)
-    assert process.returncode == 0, output
+    process.wait(timeout=20)
+    assert process.returncode == 0, log.read_text()
     if node == "recorder":
         assert (tmp_path / "bag" / "metadata.yaml").exists(), "the bag was not closed"
 
@@ -76,6 +93,7 @@ def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
         ("rail_abs_sim", "recorder", {}, "bag"),
         ("rail_abs_sim", "player", {"bag": "/no/such/bag"}, "bag"),
         ("rail_abs_controller", "bang_bang", {"threshold": "1.5"}, "threshold"),
+        ("rail_abs_controller", "bang_bang", {"threshold": "1"}, "threshold"),  # int, not float
         ("rail_abs_controller", "controller_host", {"plugin": "nope"}, "plugin"),
     ],
 )
@@ -88,8 +106,9 @@ def test_bad_parameter_refuses_to_start(package, name, params, named):
         timeout=60,
         check=False,
     )
-    assert result.returncode != 0
+    assert result.returncode == 2, result.stderr
     assert named in result.stderr
+    assert "Traceback" not in result.stderr
 
 
 def test_recorder_never_overwrites_a_bag(tmp_path):
@@ -136,16 +155,11 @@ def test_runner_refuses_a_bad_scenario_before_starting_anything(edit, named, tmp
 
 def test_recorder_closes_a_readable_bag_on_sigterm(tmp_path):
     bag = tmp_path / "bag"
-    process = subprocess.Popen(
-        node_argv("rail_abs_sim", "recorder", {"bag": str(bag)}),
-        env=isolated_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    time.sleep(2.5)
+    log = tmp_path / "recorder.log"
+    process = start(node_argv("rail_abs_sim", "recorder", {"bag": str(bag)}), log, "recording")
     process.send_signal(signal.SIGTERM)
-    output, _ = process.communicate(timeout=20)
+    process.wait(timeout=20)
+    output = log.read_text()
     assert process.returncode == 0, output
     assert "closing bag" in output
     assert read_bag(bag).message_count == 0

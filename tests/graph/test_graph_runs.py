@@ -142,7 +142,13 @@ def test_killed_controller_falls_back_to_the_driver(tmp_path):
     stale = [e for e in events if e["kind"] == STALE_COMMAND]
     assert stale, "no stale-command supervision event in the bag"
     brake = bag["/rail/brake/status"]
-    after = brake.t > 6.0
+    stale_at = next(
+        t
+        for t, evs in zip(brake.t, brake["events"], strict=True)
+        if any(e["kind"] == STALE_COMMAND for e in evs)
+    )
+    after = brake.t >= stale_at  # from the stale event on, the valve follows the demand
+    assert after.sum() > 100
     np.testing.assert_allclose(
         brake["pressure_command"][after][:, 0], brake["demand_pressure"][after]
     )

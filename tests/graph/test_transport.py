@@ -69,22 +69,13 @@ def test_two_graphs_on_one_host_do_not_see_each_other():
     publisher = subprocess.Popen([*NODE, "publish", *types], cwd=CWD, env=env_a)
     try:
         same = run_checker(types, env_a)
-        other = subprocess.Popen(
-            [*NODE, "check", *types],
-            cwd=CWD,
-            env=env_b,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        try:
-            out, _ = other.communicate(timeout=8)
-        except subprocess.TimeoutExpired:
-            other.send_signal(signal.SIGINT)
-            out, _ = other.communicate(timeout=20)
+        other = run_checker(["--seconds", "8", *types], env_b)  # as long as `same` may take
     finally:
         publisher.send_signal(signal.SIGINT)
         publisher.wait(timeout=20)
     assert same.returncode == 0, same.stdout + same.stderr
     assert "OK rail_abs_msgs/msg/BrakeDemand" in same.stdout
-    assert "OK" not in out, f"domain {env_b['ROS_DOMAIN_ID']} saw domain {env_a['ROS_DOMAIN_ID']}"
+    assert other.stdout.splitlines() == ["MISSING rail_abs_msgs/msg/BrakeDemand"], (
+        f"domain {env_b['ROS_DOMAIN_ID']} saw domain {env_a['ROS_DOMAIN_ID']}: {other.stdout}"
+    )
+    assert other.returncode == 1

@@ -110,3 +110,19 @@ def test_command_never_exceeds_a_falling_demand():
 def test_bad_parameters_are_named(field, value):
     with pytest.raises(SupervisionParameterError, match=f"supervision.{field} = "):
         SupervisionParams(**{field: value})
+
+
+def test_stale_period_restarts_the_vent_timer():
+    sup = Supervisor(1, SupervisionParams(max_vent_time=1.0, command_timeout=0.05))
+    for k in range(50):  # vent for 0.49 s
+        sup.accept([0.0], k * DT, DEMAND)
+        sup.valve(k * DT, DEMAND)
+    for k in range(50, 150):  # no command for 1 s: stale, valves at the demand
+        assert sup.valve(k * DT, DEMAND).supervision in ((SUPERVISION_NONE,), (SUPERVISION_STALE,))
+    events = []
+    for k in range(150, 200):  # venting again, 0.49 s: well inside the 1 s limit
+        sup.accept([0.0], k * DT, DEMAND)
+        state = sup.valve(k * DT, DEMAND)
+        events += kinds(state)
+    assert VENT_TIMEOUT not in events
+    assert state.vent_time[0] == pytest.approx(0.49)

@@ -78,9 +78,12 @@ def check(types: list[str], seconds: float) -> int:
 
 if __name__ == "__main__":
     mode, *names = sys.argv[1:]
+    seconds = 30.0
+    if names[:1] == ["--seconds"]:
+        seconds, names = float(names[1]), names[2:]
     rclpy.init()
     try:
-        status = (publish if mode == "publish" else check)(names, 30.0)
+        status = (publish if mode == "publish" else check)(names, seconds)
     finally:
         rclpy.try_shutdown()
     sys.exit(status)

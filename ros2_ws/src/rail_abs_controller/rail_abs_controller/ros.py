@@ -12,7 +12,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import ParameterException  # wrong type, out of range, ...
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -60,7 +60,7 @@ def run_node(
     with ros_session(sys.argv if args is None else args, own_signals):
         try:
             node = make_node()
-        except (ValueError, LookupError, OSError, InvalidParameterValueException) as exc:
+        except (ValueError, LookupError, OSError, ParameterException) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         executor = SingleThreadedExecutor()

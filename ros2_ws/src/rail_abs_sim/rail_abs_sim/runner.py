@@ -23,7 +23,8 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -62,6 +63,7 @@ class NodeProcess:
     critical: bool = True  # a death stops the run (False: the controller, which supervision covers)
     process: subprocess.Popen[str] | None = None
     stopped_by_runner: bool = False
+    pump: threading.Thread | None = None
 
     def start(self, env: dict[str, str], on_line: Any = None) -> None:
         self.log.parent.mkdir(parents=True, exist_ok=True)
@@ -74,9 +76,10 @@ class NodeProcess:
             text=True,
             start_new_session=True,
         )
-        threading.Thread(
+        self.pump = threading.Thread(
             target=_pump, args=(self.process.stdout, log, on_line), daemon=True
-        ).start()
+        )
+        self.pump.start()
 
     @property
     def returncode(self) -> int | None:
@@ -88,15 +91,26 @@ class NodeProcess:
             self.stopped_by_runner = True
             self.process.send_signal(signal.SIGINT)
 
-    def wait(self, timeout: float) -> int:
+    def wait(self, timeout: float, abort: Any = None) -> int:
+        """Exit status, after at most timeout s (then SIGUSR1 for a stack dump, and SIGKILL);
+        an abort() that turns true (a signal to the runner) interrupts the node at once."""
         assert self.process is not None
-        try:
-            return self.process.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.process.send_signal(signal.SIGUSR1)  # the node dumps its stacks into its log
-            time.sleep(1.0)
-            self.process.kill()
-            return self.process.wait()
+        deadline = time.monotonic() + timeout
+        while (rc := self.process.poll()) is None:
+            if abort is not None and abort():
+                self.interrupt()
+                abort = None
+                deadline = time.monotonic() + STOP_TIMEOUT
+            if time.monotonic() > deadline:
+                self.process.send_signal(signal.SIGUSR1)  # the node dumps its stacks into its log
+                time.sleep(1.0)
+                self.process.kill()
+                rc = self.process.wait()
+                break
+            time.sleep(0.02)
+        if self.pump is not None:
+            self.pump.join(timeout=5.0)  # the log is complete
+        return rc
 
 
 def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:
@@ -219,9 +233,8 @@ def node_process(
     run_dir: Path, name: str, package: str, exe: str, params: dict[str, Any], critical: bool = True
 ) -> NodeProcess:
     """One node: its params file under run_dir/params, its log under run_dir/logs."""
-    node_name = "controller_host" if exe == "controller_host" else exe
-    params_file = run_dir / "params" / f"{name}.yaml"
-    params_file.write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}))
+    params_file = run_dir / "params" / f"{name}.yaml"  # the node's name is its executable's
+    params_file.write_text(yaml.safe_dump({exe: {"ros__parameters": params}}))
     argv = [executable(package, exe), "--ros-args", "--params-file", str(params_file)]
     return NodeProcess(name, argv, run_dir / "logs" / f"{name}.log", critical)
 
@@ -330,18 +343,29 @@ def run(scenario: Scenario, scenario_path: Path, run_dir: Path, args: argparse.N
         Progress(sys.stderr, args.quiet),
     )
 
-    def on_signal(signum: int, _frame: object) -> None:
-        graph.interrupted = signum
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with signals_to(graph):
         graph.start()
         (run_dir / "pids.json").write_text(
             json.dumps({n.name: n.process.pid for n in graph.nodes if n.process is not None})
         )
         graph.run_until_plant_ends()
         return finish(graph, run_dir, scenario)
+
+
+@contextmanager
+def signals_to(graph: Graph) -> Iterator[None]:
+    """SIGINT and SIGTERM set graph.interrupted while the graph runs; whatever happens, no
+    node outlives the runner (the nodes run in sessions of their own, so signals to the
+    runner's terminal do not reach them)."""
+
+    def on_signal(signum: int, _frame: object) -> None:
+        graph.interrupted = signum
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
     finally:
+        graph.stop([n.name for n in graph.nodes if n.process is not None])
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
@@ -366,9 +390,22 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
             file=sys.stderr,
         )
         return EXIT_NODE_FAILED
-    plant_rc = graph.node("plant").wait(STOP_TIMEOUT)
-    recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT * 3)
+
+    def interrupted() -> bool:
+        return bool(graph.interrupted)
+
+    plant_rc = graph.node("plant").wait(STOP_TIMEOUT, interrupted)
+    if plant_rc != 0:  # no end status will come: have the recorder drain and close the bag
+        graph.node("recorder").interrupt()
+    recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT * 3, interrupted)
     others = graph.stop([n.name for n in graph.nodes if n.name not in ("plant", "recorder")])
+    if graph.interrupted:
+        print(
+            f"\nrun_scenario: interrupted by signal {graph.interrupted} while stopping; "
+            f"bag kept at {run_dir / 'bag'}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     codes = {"plant": plant_rc, "recorder": recorder_rc, **others}
     print("", file=sys.stderr)
     if (
@@ -458,15 +495,27 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         ),  # player, recorder
         ("player", "rail_abs_sim", "player", {"bag": str(args.bag.resolve()), "rate": args.rate}),
     ]
-    nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
+    try:
+        nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
+    except RunnerError as exc:
+        print(f"replay_bag: error: {exc}", file=sys.stderr)
+        return EXIT_NODE_FAILED
     graph = Graph(nodes, isolated_env(args.domain_id))
-    graph.start()
-    graph.run_until_plant_ends(main="player")
-    codes = {
-        "player": graph.node("player").wait(STOP_TIMEOUT),
-        "recorder": graph.node("recorder").wait(STOP_TIMEOUT * 3),
-    }
-    codes.update(graph.stop(["controller"]))
+    with signals_to(graph):
+        graph.start()
+        graph.run_until_plant_ends(main="player")
+
+        def interrupted() -> bool:
+            return bool(graph.interrupted)
+
+        codes = {
+            "player": graph.node("player").wait(STOP_TIMEOUT, interrupted),
+            "recorder": graph.node("recorder").wait(STOP_TIMEOUT * 3, interrupted),
+        }
+        codes.update(graph.stop(["controller"]))
+    if graph.interrupted:
+        print(f"replay_bag: interrupted by signal {graph.interrupted}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if any(codes.values()):
         print(f"replay_bag: node exit codes {codes}; see {args.out / 'logs'}", file=sys.stderr)
         return EXIT_NODE_FAILED

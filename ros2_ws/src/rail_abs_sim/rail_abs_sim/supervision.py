@@ -125,8 +125,12 @@ class Supervisor:
             age = t - self._command_t
             events.append(Event(kind, 0, age, f"command age {age:.3f} s, all axles"))
             self._stale = stale
-        if stale or self._command is None:
+        if stale:
             self.counters.stale_steps += 1
+            # the valves sit at the demand: no axle vents, so every vent timer starts afresh
+            self._vent_start = [None] * self.n_axles
+            self._vent_time = [0.0] * self.n_axles
+            self._vent_locked = [False] * self.n_axles
             return ValveState(
                 (demand,) * self.n_axles,
                 (SUPERVISION_STALE,) * self.n_axles,

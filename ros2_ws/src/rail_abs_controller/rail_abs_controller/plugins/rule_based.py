@@ -2,15 +2,15 @@
 
 Unlike the paper's controller it never sees the true creepage. It works on what an onboard unit
 measures: the axle speeds, from which it estimates the train's reference speed. The reference
-follows the fastest axle (or the ground-speed sensor, when fitted) but may fall no faster than
-`reference_decel`, the largest deceleration the train can have; a sliding axle therefore cannot
-drag the reference down with it. Per axle, with dv = v_ref - omega * r0 and the axle's
-circumferential deceleration a_w:
+follows the fastest axle but may fall no faster than `reference_decel`, the largest deceleration
+the train can have; a sliding axle therefore cannot drag the reference down with it. Per axle,
+with dv = v_ref - omega * r0 and the axle's circumferential deceleration a_w:
 
 - vent when dv > `dv_vent` + `slip_vent` * v_ref, or a_w > `decel_vent` (a wheel starting to slide);
 - apply (back to the demand) when dv < `dv_apply` + `slip_apply` * v_ref and the wheel's spin-up
   has died down below `accel_apply`, i.e. it has re-adhered;
-- hold the present cylinder pressure in between.
+- after a vent, hold the present cylinder pressure in between; an applying axle keeps applying
+  until the vent rule fires.
 
 Below `cutout_speed` the unit passes the demand through.
 """

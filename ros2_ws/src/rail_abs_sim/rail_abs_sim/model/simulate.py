@@ -36,6 +36,7 @@ class _FromScenario:
 
 FROM_SCENARIO: Any = _FromScenario()
 
+
 def clamp_to_demand(
     t: float, command: tuple[float, ...], demand_pressure: float
 ) -> tuple[float, ...]:

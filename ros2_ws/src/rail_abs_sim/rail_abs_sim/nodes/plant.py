@@ -143,15 +143,20 @@ class PlantNode(Node):
 
     # ---------------------------------------------------------------- callbacks store
 
+    def _step_of(self, stamp: Any) -> int:
+        """The step a stamp belongs to (the topic contract keys answers by stamp)."""
+        return round(_ns(stamp) / self.dt_ns)
+
     def _on_command(self, msg: BrakeCommand) -> None:
-        step = int(msg.answers_step)
+        step = self._step_of(msg.answers_stamp)
         self._commands[step] = msg
+        self._missed = False  # the controller is alive: wait for it again
         sent = self._sent_wall.pop(step, None)
         if sent is not None:
             self._latency[step] = time.monotonic() - sent
 
     def _on_demand(self, msg: BrakeDemand) -> None:
-        self._demands[_ns(msg.header.stamp) // self.dt_ns] = msg
+        self._demands[self._step_of(msg.header.stamp)] = msg
 
     # ---------------------------------------------------------------- publishing
 
@@ -213,16 +218,16 @@ class PlantNode(Node):
 
     # ---------------------------------------------------------------- the step loop
 
-    def answered(self, step: int) -> bool:
-        command_ok = not self.params.expect_controller or step in self._commands
-        return command_ok and step in self._demands
+    def _answered(self, step: int, wait_for_command: bool) -> bool:
+        command_ok = not (wait_for_command and self.params.expect_controller)
+        return (command_ok or step in self._commands) and step in self._demands
 
     def valve_for(self, step: int, t: float, demand_pressure: float) -> tuple[float, ...]:
         """Supervised valve commands for the period after step (ABS off: the demand itself)."""
         if not self.params.expect_controller:
             self._valve = None
             return (demand_pressure,) * self.model.n_axles
-        command = self._latest_command(step)
+        command = _take_newest(self._commands, step)
         if command is not None:
             answers_t = _ns(command.answers_stamp) * 1e-9
             self.supervisor.accept(command.pressure, answers_t, demand_pressure)
@@ -231,22 +236,11 @@ class PlantNode(Node):
             self.get_logger().warning(f"supervision: {event.detail} (kind {event.kind})")
         return self._valve.pressure
 
-    def _latest_command(self, step: int) -> BrakeCommand | None:
-        newest = [k for k in self._commands if k <= step]
-        if not newest:
-            return None
-        command = self._commands[max(newest)]
-        for k in newest:
-            del self._commands[k]
-        return command
-
     def demand_for(self, step: int) -> float:
-        """The demand answering step (or the newest older one), in Pa."""
-        newest = [k for k in self._demands if k <= step]
-        if newest:
-            self._demand_pressure = float(self._demands[max(newest)].pressure)
-            for k in newest:
-                del self._demands[k]
+        """The demand answering step (or the newest older one; else the last known), in Pa."""
+        demand = _take_newest(self._demands, step)
+        if demand is not None:
+            self._demand_pressure = float(demand.pressure)
         return self._demand_pressure
 
     # ---------------------------------------------------------------- run
@@ -299,25 +293,28 @@ class PlantNode(Node):
     def wait_for_answer(self, loop: MessageLoop, step: int) -> None:
         """Lock-step: spin until step is answered, or until a timeout or a peer has gone.
 
-        After one miss the plant stops waiting (a dead controller would otherwise cost the
-        timeout at every step) until an answer arrives on time again."""
-        deadline = time.monotonic() + (0.0 if self._missed else self.params.answer_timeout)
-        while not self.answered(step):
-            if self._peer_gone() or time.monotonic() >= deadline:
+        After the controller has missed a step the plant waits for the driver only (a dead
+        controller would otherwise cost the timeout at every step), until any command arrives
+        again, which a live controller soon sends."""
+        deadline = time.monotonic() + self.params.answer_timeout
+        missed_before = self._missed
+        while not self._answered(step, wait_for_command=not self._missed):
+            if self._peer_gone(step) or time.monotonic() >= deadline:
                 loop.spin_once(timeout_sec=0.0)
                 break
             loop.spin_once(timeout_sec=0.01)
-        answered = self.answered(step)
-        if answered == self._missed:
-            state = "answered again" if answered else "not answered"
-            self.get_logger().warning(f"step {step}: {state}")
-        self._missed = not answered
+        if self.params.expect_controller:
+            self._missed = step not in self._commands
+            if self._missed != missed_before:
+                state = "not answered" if self._missed else "answered again"
+                self.get_logger().warning(f"step {step}: the controller {state}")
 
-    def _peer_gone(self) -> bool:
-        gone_controller = (
-            self.params.expect_controller and self.count_publishers(topics.COMMAND) == 0
-        )
-        return gone_controller or self.count_publishers(topics.DEMAND) == 0
+    def _peer_gone(self, step: int) -> bool:
+        """A peer that still owes step its answer has left the graph."""
+        if step not in self._demands and self.count_publishers(topics.DEMAND) == 0:
+            return True
+        waiting_for_command = self.params.expect_controller and not self._missed
+        return waiting_for_command and self.count_publishers(topics.COMMAND) == 0
 
     def run(self, loop: MessageLoop) -> None:
         self.get_logger().info("waiting for the graph to connect")
@@ -410,6 +407,15 @@ def event_message(event: Any) -> SupervisionEvent:
     msg.value = float(event.value)
     msg.detail = event.detail
     return msg
+
+
+def _take_newest(answers: dict[int, Any], step: int) -> Any:
+    """Remove every answer for steps <= step; return the newest of them, or None."""
+    taken = [k for k in answers if k <= step]
+    newest = answers[max(taken)] if taken else None
+    for k in taken:
+        del answers[k]
+    return newest
 
 
 def _ns(stamp: Any) -> int:

@@ -1,9 +1,10 @@
 """The player node: republishes a recorded run's plant and driver topics into a controller.
 
-It plays back, step by step, what a controller sees: the driver's demand, the sensors, the brake
-status, /clock and the truth state (last, as the plant does), each with its recorded stamp, as
-raw CDR. With `rate` = 0 (the default) it runs lock-step, as fast as the controller answers: after
-each step it waits for the command answering that step's stamp. With `rate` > 0 it paces the
+It plays back, step by step, what a controller sees, in the order of a live step: the truth
+state, the sensors, the brake status and /clock (as the plant publishes them), then the driver's
+demand, each with its recorded stamp, as raw CDR. With `rate` = 0 (the default) it runs lock-step,
+as fast as the controller answers: after each step it waits for the command answering that
+step's stamp. With `rate` > 0 it paces the
 steps by the wall clock at `rate` x real time. At the end it publishes rail/sim/status FINISHED
 with its own published counts, so the recorder can check its bag as after a live run.
 """
@@ -30,8 +31,8 @@ from rail_abs_msgs.msg import BrakeCommand, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.nodes.msgtypes import message_class
 
-# What a controller reads, in the order the plant publishes one step.
-REPLAYED = (topics.DEMAND, topics.SENSORS, topics.BRAKE_STATUS, topics.CLOCK, topics.TRUTH)
+# What a controller reads, in the order of a live step: the plant's messages, then the driver's.
+REPLAYED = (topics.TRUTH, topics.SENSORS, topics.BRAKE_STATUS, topics.CLOCK, topics.DEMAND)
 
 
 def recorded_steps(bag: Path) -> Iterator[tuple[int, list[tuple[str, bytes]]]]:
@@ -78,6 +79,7 @@ class Player(Node):
             for t in (*REPLAYED, topics.SIM_STATUS)
         }
         self.create_subscription(BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS)
+        self.get_logger().info(f"playing {self.bag}")
 
     def _on_command(self, msg: BrakeCommand) -> None:
         stamp = msg.answers_stamp

@@ -99,7 +99,6 @@ class Recorder(Node):
             self.create_subscription(
                 message_class(msgtype), topic, self._writer_for(name, topic), LOSSLESS_QOS, raw=True
             )
-        self.get_logger().info(f"recording {len(topics.TYPES)} topics into {bag_path}")
 
     def destroy_node(self) -> None:
         """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
@@ -185,6 +184,7 @@ def record(node: Recorder, loop: MessageLoop) -> None:
     stop: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    node.get_logger().info(f"recording {len(node.bag.topics)} topics into {node.bag.path}")
     while not node.done and not stop:
         loop.spin_once(0.05)
         node.poll_end()
