@@ -203,3 +203,20 @@ def test_real_time_mode_runs_and_measures_latency(tmp_path):
     report = compute_metrics(bag)
     assert report.value("messages_lost") == 0
     assert report.value("wall_deadline_misses") == int(timing["deadline_miss"].sum())
+
+
+def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
+    out = tmp_path / "dead"
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    try:
+        wait_for_sim_time(out, 3.0)
+        kill(pid_of(out, "plant"), signal.SIGKILL)
+        _, stderr = runner.communicate(timeout=120)
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+    assert runner.returncode == 1, stderr + explain(out)
+    assert "'plant': -9" in stderr
+    bag = read_bag(out / "bag")
+    assert not bag.partial
+    assert truth(bag).t[-1] >= 3.0
