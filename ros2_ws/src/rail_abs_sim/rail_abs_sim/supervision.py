@@ -137,6 +137,7 @@ class Supervisor:
                 tuple(self._vent_time),
                 tuple(events),
             )
+        assert self._command is not None  # not stale: a command was accepted within the timeout
         pressure, supervision = [], []
         for axle, accepted in enumerate(self._command):
             command = min(accepted, demand)  # the demand may have fallen since
