@@ -161,5 +161,5 @@ def test_recorder_closes_a_readable_bag_on_sigterm(tmp_path):
     process.wait(timeout=20)
     output = log.read_text()
     assert process.returncode == 0, output
-    assert "closing bag" in output
+    assert "closed bag" in output
     assert read_bag(bag).message_count == 0

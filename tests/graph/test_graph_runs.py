@@ -5,7 +5,10 @@ Assertions read the bags the recorder wrote.
 
 from __future__ import annotations
 
+import json
 import signal
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -220,3 +223,24 @@ def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     bag = read_bag(out / "bag")
     assert not bag.partial
     assert truth(bag).t[-1] >= 3.0
+
+
+def test_no_node_outlives_a_killed_runner(tmp_path):
+    out = tmp_path / "orphans"
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    wait_for_sim_time(out, 2.0)
+    pids = json.loads((out / "pids.json").read_text())
+    runner.kill()  # SIGKILL: the runner can do nothing; the kernel tells the nodes
+    runner.wait(timeout=20)
+    deadline = time.monotonic() + 30
+    alive = dict(pids)
+    while alive and time.monotonic() < deadline:
+        alive = {
+            name: pid
+            for name, pid in alive.items()
+            if Path(f"/proc/{pid}").exists()
+            and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+        }
+        time.sleep(0.1)
+    assert not alive, f"nodes outlived the runner: {alive}"
+    assert not read_bag(out / "bag").partial  # the recorder closed its bag on the SIGINT

@@ -7,7 +7,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import Any
 
 import rclpy
@@ -68,8 +68,9 @@ def run_node(
         try:
             body(node, MessageLoop(node, executor))
         except (KeyboardInterrupt, ExternalShutdownException):
-            # the context is shut down: rosout is gone, so say it on stderr
-            print(f"[{node.get_name()}] interrupted", file=sys.stderr)
+            # the context is shut down: rosout is gone, so say it on stderr, if that is still there
+            with suppress(OSError):
+                print(f"[{node.get_name()}] interrupted", file=sys.stderr, flush=True)
         finally:
             executor.remove_node(node)
             node.destroy_node()

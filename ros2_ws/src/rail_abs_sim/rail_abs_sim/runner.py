@@ -18,6 +18,7 @@ import argparse
 import datetime as dt
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -47,6 +48,10 @@ EXIT_DIVERGED = 4
 EXIT_INTERRUPTED = 130
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
 PROGRESS_PREFIX = "progress:"
+# util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
+# SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
+SETPRIV = shutil.which("setpriv")
+DIE_WITH_RUNNER = [SETPRIV, "--pdeathsig", "INT"] if SETPRIV else []
 
 
 class RunnerError(RuntimeError):
@@ -92,14 +97,16 @@ class NodeProcess:
             self.process.send_signal(signal.SIGINT)
 
     def wait(self, timeout: float, abort: Any = None) -> int:
-        """Exit status, after at most timeout s (then SIGUSR1 for a stack dump, and SIGKILL);
-        an abort() that turns true (a signal to the runner) interrupts the node at once."""
+        """Exit status. After timeout s, or once abort() turns true (a signal to the runner), the
+        node gets SIGINT and STOP_TIMEOUT s more to stop cleanly (the recorder closes its bag);
+        then SIGUSR1 for a stack dump in its log, and SIGKILL."""
         assert self.process is not None
         deadline = time.monotonic() + timeout
+        interrupted = False
         while (rc := self.process.poll()) is None:
-            if abort is not None and abort():
+            if not interrupted and (time.monotonic() > deadline or (abort is not None and abort())):
                 self.interrupt()
-                abort = None
+                interrupted = True
                 deadline = time.monotonic() + STOP_TIMEOUT
             if time.monotonic() > deadline:
                 self.process.send_signal(signal.SIGUSR1)  # the node dumps its stacks into its log
@@ -153,11 +160,14 @@ class Graph:
     def node(self, name: str) -> NodeProcess:
         return next(n for n in self.nodes if n.name == name)
 
-    def run_until_plant_ends(self, poll: float = 0.05, main: str = "plant") -> None:
-        plant = self.node(main)
-        while plant.returncode is None and not self.interrupted:
+    def run_until_recorded(self, poll: float = 0.05) -> None:
+        """Until the recorder has checked and closed the bag (it ends on the end status), a
+        critical node has died, or a signal came. The source of the run (plant or player) runs
+        with stay_after_end, so that it outlives the delivery of its last messages."""
+        recorder = self.node("recorder")
+        while recorder.returncode is None and not self.interrupted:
             for node in self.nodes:
-                if node is plant or node.returncode is None or node.name in self.dead:
+                if node is recorder or node.returncode is None or node.name in self.dead:
                     continue
                 self.dead.append(node.name)
                 if node.critical:
@@ -219,6 +229,7 @@ def node_processes(
                 "expect_controller": has_controller,
                 "expect_recorder": True,
                 "dt": dt,
+                "stay_after_end": True,
             },
             True,
         ),
@@ -235,7 +246,13 @@ def node_process(
     """One node: its params file under run_dir/params, its log under run_dir/logs."""
     params_file = run_dir / "params" / f"{name}.yaml"  # the node's name is its executable's
     params_file.write_text(yaml.safe_dump({exe: {"ros__parameters": params}}))
-    argv = [executable(package, exe), "--ros-args", "--params-file", str(params_file)]
+    argv = [
+        *DIE_WITH_RUNNER,
+        executable(package, exe),
+        "--ros-args",
+        "--params-file",
+        str(params_file),
+    ]
     return NodeProcess(name, argv, run_dir / "logs" / f"{name}.log", critical)
 
 
@@ -348,7 +365,7 @@ def run(scenario: Scenario, scenario_path: Path, run_dir: Path, args: argparse.N
         (run_dir / "pids.json").write_text(
             json.dumps({n.name: n.process.pid for n in graph.nodes if n.process is not None})
         )
-        graph.run_until_plant_ends()
+        graph.run_until_recorded()
         return finish(graph, run_dir, scenario)
 
 
@@ -391,28 +408,11 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
         )
         return EXIT_NODE_FAILED
 
-    def interrupted() -> bool:
-        return bool(graph.interrupted)
-
-    plant_rc = graph.node("plant").wait(STOP_TIMEOUT, interrupted)
-    if plant_rc != 0:  # no end status will come: have the recorder drain and close the bag
-        graph.node("recorder").interrupt()
-    recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT * 3, interrupted)
-    others = graph.stop([n.name for n in graph.nodes if n.name not in ("plant", "recorder")])
-    if graph.interrupted:
-        print(
-            f"\nrun_scenario: interrupted by signal {graph.interrupted} while stopping; "
-            f"bag kept at {run_dir / 'bag'}",
-            file=sys.stderr,
-        )
-        return EXIT_INTERRUPTED
-    codes = {"plant": plant_rc, "recorder": recorder_rc, **others}
+    recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT)  # it has ended: the bag is done
+    others = graph.stop([n.name for n in graph.nodes if n.name != "recorder"])
+    codes = {"recorder": recorder_rc, **others}
     print("", file=sys.stderr)
-    if (
-        plant_rc != 0
-        or recorder_rc != 0
-        or any(rc != 0 for name, rc in others.items() if name not in graph.dead)
-    ):
+    if recorder_rc != 0 or any(rc != 0 for name, rc in others.items() if name not in graph.dead):
         print(f"run_scenario: node exit codes {codes}; see {run_dir / 'logs'}", file=sys.stderr)
         return EXIT_NODE_FAILED
     summary = write_run_report(run_dir, scenario)
@@ -493,7 +493,12 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
             "controller_host",
             {**controller, "expected_subscribers": 2},
         ),  # player, recorder
-        ("player", "rail_abs_sim", "player", {"bag": str(args.bag.resolve()), "rate": args.rate}),
+        (
+            "player",
+            "rail_abs_sim",
+            "player",
+            {"bag": str(args.bag.resolve()), "rate": args.rate, "stay_after_end": True},
+        ),
     ]
     try:
         nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
@@ -503,16 +508,9 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     graph = Graph(nodes, isolated_env(args.domain_id))
     with signals_to(graph):
         graph.start()
-        graph.run_until_plant_ends(main="player")
-
-        def interrupted() -> bool:
-            return bool(graph.interrupted)
-
-        codes = {
-            "player": graph.node("player").wait(STOP_TIMEOUT, interrupted),
-            "recorder": graph.node("recorder").wait(STOP_TIMEOUT * 3, interrupted),
-        }
-        codes.update(graph.stop(["controller"]))
+        graph.run_until_recorded()
+        codes = {"recorder": graph.node("recorder").wait(STOP_TIMEOUT)}
+        codes.update(graph.stop(["controller", "player"]))
     if graph.interrupted:
         print(f"replay_bag: interrupted by signal {graph.interrupted}", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -64,6 +64,7 @@ class PlantNodeParams:
     settle_time: float  # wall wait after the graph connected (s)
     progress_period: float  # simulated time between progress lines (s)
     dt: float  # control period overriding the scenario's, 0 keeps it (s)
+    stay_after_end: bool  # keep serving after the end until SIGINT
     supervision: SupervisionParams
 
 
@@ -89,6 +90,9 @@ def declare_parameters(node: Node) -> PlantNodeParams:
                           "simulated time between progress lines (s)", 0.0, 3600.0),
         dt=f(node, "dt", 0.0, "control period overriding the scenario's; 0 keeps it (s)",
              0.0, 1.0),
+        stay_after_end=declare_bool(
+            node, "stay_after_end", False, "after the end status, keep running until SIGINT"
+        ),
         supervision=SupervisionParams(
             command_timeout=f(node, "command_timeout", 0.1,
                               "age at which a command is stale (s)", 1e-6, 60.0),
@@ -351,6 +355,10 @@ class PlantNode(Node):
         self.progress(out)
         self.publish_status(out.k, SimStatus.PHASE_FINISHED, end[0], end[1])
         self.get_logger().info(f"run over: {end[1]}; published {self._published}")
+        if self.params.stay_after_end:
+            # an exiting process takes its unacknowledged messages along, and a slow recorder
+            # would lose them: serve until SIGINT instead (the runner sends it once the bag is done)
+            loop.spin_until(lambda: False)
 
     def spin_until(self, loop: MessageLoop, tick: float) -> None:
         """Real time: process callbacks until the wall tick."""

@@ -23,6 +23,7 @@ from rosbags.highlevel import AnyReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     MessageLoop,
+    declare_bool,
     declare_float,
     declare_str,
     run_node,
@@ -62,6 +63,9 @@ class Player(Node):
         )
         self.start_timeout = declare_float(
             self, "start_timeout", 60.0, "wall wait for controller and recorder (s)", 0.0, 3600.0
+        )
+        self.stay_after_end = declare_bool(
+            self, "stay_after_end", False, "after the end status, keep running until SIGINT"
         )
         if not bag:
             msg = "parameter bag = '': give the recorded bag folder, e.g. -p bag:=runs/a/bag"
@@ -140,11 +144,11 @@ class Player(Node):
 
 
 def play(node: Player, loop: MessageLoop) -> None:
-    """Play the bag, then let the last messages leave before the process exits."""
+    """Play the bag; with stay_after_end, keep serving until SIGINT (an exiting process takes
+    its unacknowledged messages along, which a slow recorder would then lose)."""
     node.play(loop)
-    linger = time.monotonic() + 0.5
-    while time.monotonic() < linger:
-        loop.spin_once(0.05)
+    if node.stay_after_end:
+        loop.spin_until(lambda: False)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -10,6 +10,7 @@ as the plant published and, in lock-step, every command that reached the plant i
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import struct
@@ -102,9 +103,10 @@ class Recorder(Node):
 
     def destroy_node(self) -> None:
         """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
-        if not self.bag.closed:  # stderr: after a signal the context, and rosout, are gone
-            print(f"[recorder] closing bag {self.bag.path} with {self.bag.counts}", file=sys.stderr)
-        self.bag.close()
+        was_open = not self.bag.closed
+        self.bag.close()  # first: saying so may fail (the runner, and our stderr, may be gone)
+        if was_open:
+            say(f"closed bag {self.bag.path} with {self.bag.counts}")
         super().destroy_node()
 
     def _writer_for(self, name: str, topic: str) -> Any:
@@ -178,6 +180,12 @@ class Recorder(Node):
         return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
 
 
+def say(text: str) -> None:
+    """A line on stderr, where rosout is gone after a signal; nothing if stderr is gone too."""
+    with contextlib.suppress(OSError):
+        print(f"[recorder] {text}", file=sys.stderr, flush=True)
+
+
 def record(node: Recorder, loop: MessageLoop) -> None:
     """Record until the end of the run has been checked, or until SIGINT or SIGTERM; then take
     what the queues still hold into the bag before it closes."""
@@ -192,7 +200,7 @@ def record(node: Recorder, loop: MessageLoop) -> None:
         drained = 0
         while (taken := loop.spin_once(0.0)) > 0:
             drained += taken
-        print(f"[recorder] signal {stop[0]}: {drained} queued message(s) drained", file=sys.stderr)
+        say(f"signal {stop[0]}: {drained} queued message(s) drained")
 
 
 def main(args: Sequence[str] | None = None) -> int:
