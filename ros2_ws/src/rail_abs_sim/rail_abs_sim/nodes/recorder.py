@@ -63,7 +63,12 @@ class Recorder(Node):
             600.0,
         )
         self.linger = declare_float(
-            self, "linger", 0.3, "wall time to keep recording after the end status (s)", 0.0, 60.0
+            self,
+            "linger",
+            0.3,
+            "after the end status, close once no message has come for this long (s)",
+            0.0,
+            60.0,
         )
         niceness = declare_int(
             self,
@@ -135,11 +140,12 @@ class Recorder(Node):
         if self.final is None:
             return
         now = time.monotonic()
-        if now - self._final_wall < self.linger:
-            return  # answers from other nodes may still be in flight
+        quiet = now - self._last_message_wall
+        if now - self._final_wall < self.linger or quiet < self.linger:
+            return  # still draining its queues, or answers may be in flight
         missing = self.missing()
-        if missing and now - self._last_message_wall < self.grace:
-            return  # still catching up with its queues
+        if missing and quiet < self.grace:
+            return
         self.bag.close()
         if missing:
             self.get_logger().error(f"bag {self.bag.path} lost messages: {'; '.join(missing)}")
