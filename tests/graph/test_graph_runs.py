@@ -22,6 +22,7 @@ from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
 from support.graph_run import (
     GRAPH_DT,
     SCENARIOS,
+    disturb_mid_run,
     explain,
     kill,
     pid_of,
@@ -127,15 +128,8 @@ def test_graph_agrees_with_in_process_run(paper_run):
 
 def test_killed_controller_falls_back_to_the_driver(tmp_path):
     out = tmp_path / "kill"
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
-    try:
-        wait_for_sim_time(out, 4.0)
-        kill(pid_of(out, "controller"), signal.SIGKILL)
-        _, stderr = runner.communicate(timeout=300)
-    finally:
-        if runner.poll() is None:
-            runner.kill()
-    assert runner.returncode == 3, stderr + explain(out)
+    rc, stderr = disturb_mid_run(out, 4.0, lambda _: kill(pid_of(out, "controller")))
+    assert rc == 3, stderr + explain(out)
     assert "controller died" in stderr
     bag = read_bag(out / "bag")
     state = truth(bag)
@@ -159,15 +153,8 @@ def test_killed_controller_falls_back_to_the_driver(tmp_path):
 
 def test_sigterm_to_runner_leaves_a_readable_bag(tmp_path):
     out = tmp_path / "term"
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
-    try:
-        wait_for_sim_time(out, 3.0)
-        runner.send_signal(signal.SIGTERM)
-        _, stderr = runner.communicate(timeout=120)
-    finally:
-        if runner.poll() is None:
-            runner.kill()
-    assert runner.returncode != 0
+    rc, stderr = disturb_mid_run(out, 3.0, lambda runner: runner.send_signal(signal.SIGTERM))
+    assert rc == 130, stderr + explain(out)
     assert "interrupted" in stderr
     bag = read_bag(out / "bag")
     assert not bag.partial
@@ -210,15 +197,8 @@ def test_real_time_mode_runs_and_measures_latency(tmp_path):
 
 def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     out = tmp_path / "dead"
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
-    try:
-        wait_for_sim_time(out, 3.0)
-        kill(pid_of(out, "plant"), signal.SIGKILL)
-        _, stderr = runner.communicate(timeout=120)
-    finally:
-        if runner.poll() is None:
-            runner.kill()
-    assert runner.returncode == 1, stderr + explain(out)
+    rc, stderr = disturb_mid_run(out, 3.0, lambda _: kill(pid_of(out, "plant")))
+    assert rc == 1, stderr + explain(out)
     assert "'plant': -9" in stderr
     bag = read_bag(out / "bag")
     assert not bag.partial

@@ -100,3 +100,17 @@ def explain(out: Path, lines: int = 15) -> str:
         tail = [line for line in log.read_text().splitlines() if not line.startswith("progress")]
         parts.append(f"--- {log.name}\n" + "\n".join(tail[-lines:]))
     return "\n".join(parts)
+
+
+def disturb_mid_run(out: Path, t_sim: float, disturb) -> tuple[int, str]:
+    """Run the paper's stop, call disturb(runner) once the plant is at t_sim, and let the run
+    end: (runner's exit status, its stderr)."""
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    try:
+        wait_for_sim_time(out, t_sim)
+        disturb(runner)
+        _, stderr = runner.communicate(timeout=300)
+    finally:
+        if runner.poll() is None:
+            runner.kill()  # its nodes die with it (setpriv --pdeathsig)
+    return runner.returncode, stderr
