@@ -23,6 +23,7 @@ from rail_abs_controller.ros import (
     declare_int,
     declare_str,
     spin_node,
+    stamp_ns,
     wait_for_subscribers,
 )
 from rail_abs_msgs.msg import (
@@ -75,7 +76,7 @@ class ControllerHost(Node):
 
     def _store(self, source: str, msg: Any) -> None:
         stamp = msg.header.stamp
-        key = stamp.sec * 1_000_000_000 + stamp.nanosec
+        key = stamp_ns(stamp)
         entry = self._pending.setdefault(key, {})
         entry[source] = msg
         if all(src in entry for src in _SOURCES):

@@ -28,6 +28,11 @@ LOSSLESS_QOS = QoSProfile(
 )
 
 
+def stamp_ns(stamp: Any) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds: the exact key of a lock-step step."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 @contextmanager
 def ros_session(args: Sequence[str] | None, own_signals: bool = False) -> Iterator[None]:
     """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None).

@@ -31,6 +31,7 @@ from rail_abs_controller.ros import (
     declare_float,
     declare_str,
     run_node,
+    stamp_ns,
 )
 from rail_abs_msgs.msg import (
     AxleSpeed,
@@ -149,7 +150,7 @@ class PlantNode(Node):
 
     def _step_of(self, stamp: Any) -> int:
         """The step a stamp belongs to (the topic contract keys answers by stamp)."""
-        return round(_ns(stamp) / self.dt_ns)
+        return round(stamp_ns(stamp) / self.dt_ns)
 
     def _on_command(self, msg: BrakeCommand) -> None:
         step = self._step_of(msg.answers_stamp)
@@ -233,7 +234,7 @@ class PlantNode(Node):
             return (demand_pressure,) * self.model.n_axles
         command = _take_newest(self._commands, step)
         if command is not None:
-            answers_t = _ns(command.answers_stamp) * 1e-9
+            answers_t = stamp_ns(command.answers_stamp) * 1e-9
             self.supervisor.accept(command.pressure, answers_t, demand_pressure)
         self._valve = self.supervisor.valve(t, demand_pressure)
         for event in self._valve.events:  # one per burst or transition, so logged once
@@ -424,10 +425,6 @@ def _take_newest(answers: dict[int, Any], step: int) -> Any:
     for k in taken:
         del answers[k]
     return newest
-
-
-def _ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _stamp(t_ns: int) -> Time:

@@ -27,6 +27,7 @@ from rail_abs_controller.ros import (
     declare_float,
     declare_str,
     run_node,
+    stamp_ns,
 )
 from rail_abs_msgs.msg import BrakeCommand, SimStatus
 from rail_abs_sim import topics
@@ -87,7 +88,7 @@ class Player(Node):
 
     def _on_command(self, msg: BrakeCommand) -> None:
         stamp = msg.answers_stamp
-        self._answered.add(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        self._answered.add(stamp_ns(stamp))
 
     def _ready(self) -> bool:
         return all(pub.get_subscription_count() >= 1 for pub in self._pubs.values()) and (
