@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
@@ -153,7 +154,14 @@ def test_reads_a_bag_from_another_mcap_writer(tmp_path: Path) -> None:
         for k in range(5):
             stamp = types["builtin_interfaces/msg/Time"](sec=k, nanosec=0)
             header = types["std_msgs/msg/Header"](stamp=stamp, frame_id="")
-            msg = types[msgtype](header=header, demand=0.2 * k, emergency=False, pressure=1e4 * k)
+            msg = types[msgtype](
+                header=header,
+                demand=0.2 * k,
+                emergency=False,
+                pressure=1e4 * k,
+                valid_until_time=k + 1.0,
+                valid_until_distance=math.inf,
+            )
             raw = store.serialize_cdr(msg, msgtype)
             writer.add_message(
                 channel, log_time=10**12 + k, data=bytes(raw), publish_time=10**12 + k

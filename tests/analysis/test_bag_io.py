@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import signal
 from pathlib import Path
 from typing import Any
@@ -78,7 +79,12 @@ def _message(msgtype: str, k: int) -> Any:
             acceleration=-0.5,
         ),
         "rail_abs_msgs/msg/BrakeDemand": lambda: T[msgtype](
-            header=_header(k), demand=0.1 * k, emergency=k % 2 == 0, pressure=1000.0 * k
+            header=_header(k),
+            demand=0.1 * k,
+            emergency=k % 2 == 0,
+            pressure=1000.0 * k,
+            valid_until_time=0.5 * k + 0.25,
+            valid_until_distance=math.inf if k % 2 else 10.0 * k,
         ),
         "rail_abs_msgs/msg/BrakeCommand": lambda: T[msgtype](
             header=_header(k),

@@ -23,6 +23,7 @@ from rail_abs_controller.api import (
 from rail_abs_controller.errors import ControllerParameterError, PluginNotFoundError
 from rail_abs_controller.plugins.bang_bang import BangBang
 from rail_abs_controller.plugins.rule_based import RuleBased
+from rail_abs_sim.analysis.metrics import demand_in_force
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run
@@ -161,4 +162,5 @@ def test_own_controller_through_the_graph(tmp_path):
     assert set(bag["/rail/abs/status"]["controller"]) == {"half_demand"}
     command, demand = bag["/rail/brake/command"], bag["/rail/brake/demand"]
     fast = bag["/rail/truth/state"]["v"] > 10.5
-    np.testing.assert_allclose(command["pressure"][fast, 0], 0.5 * demand["pressure"][fast])
+    in_force = demand["pressure"][demand_in_force(demand, command["header.stamp"])]
+    np.testing.assert_allclose(command["pressure"][fast, 0], 0.5 * in_force[fast])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import fields
 from pathlib import Path
@@ -66,6 +67,49 @@ def test_demand_profile_by_time_and_position():
     assert scenario.demand_at(0.5, 0.0) == (0.0, False, 0.0)
     assert scenario.demand_at(1.5, 10.0) == (0.5, False, 1.5e5)
     assert scenario.demand_at(2.0, 150.0) == (1.0, True, 4.5e5)
+
+
+def _stepped_driver():
+    return make_scenario(
+        driver={
+            "p_full_service": 3.0e5,
+            "p_emergency": 4.5e5,
+            "steps": [
+                {"time": 1.0, "demand": 0.5},
+                {"position": 100.0, "demand": 1.0, "emergency": True},
+                {"time": 3.0, "demand": 0.8},
+            ],
+        }
+    )
+
+
+@pytest.mark.parametrize(
+    ("t", "s", "horizon"),
+    [
+        (0.0, 0.0, (1.0, 100.0)),
+        (0.999, 99.9, (1.0, 100.0)),
+        (1.0, 50.0, (3.0, 100.0)),  # the step at 1 s is reached at 1 s
+        (2.0, 100.0, (3.0, math.inf)),
+        (3.0, 150.0, (math.inf, math.inf)),
+    ],
+)
+def test_demand_horizon_is_the_next_step_ahead(t, s, horizon):
+    assert _stepped_driver().demand_horizon(t, s) == horizon
+
+
+def test_demand_is_constant_up_to_its_horizon_and_changes_there():
+    """What the driver node relies on to publish only changes: inside the horizon of (t, s),
+    every later (t', s') has the same demand; on the horizon the demand steps."""
+    scenario = _stepped_driver()
+    rng = np.random.default_rng(7)
+    for t, s in zip(rng.uniform(0.0, 4.0, 200), rng.uniform(0.0, 160.0, 200), strict=True):
+        until_t, until_s = scenario.demand_horizon(t, s)
+        later_t = rng.uniform(t, min(until_t, 5.0), 20)
+        later_s = rng.uniform(s, min(until_s, 200.0), 20)
+        for tt, ss in zip(later_t, later_s, strict=True):
+            assert scenario.demand_at(tt, ss) == scenario.demand_at(t, s), (t, s, tt, ss)
+    assert scenario.demand_at(1.0, 0.0) != scenario.demand_at(np.nextafter(1.0, 0.0), 0.0)
+    assert scenario.demand_at(2.0, 100.0) != scenario.demand_at(2.0, np.nextafter(100.0, 0.0))
 
 
 def test_plant_steps_exactly_one_period_and_reports_t_k():

@@ -4,8 +4,9 @@ A controller sees one `ControllerInput` per control period and answers with one
 `ControllerOutput`. The host node builds the input from messages and publishes the output, and the
 in-process runner of `rail_abs_sim` calls the same `step`, so one class serves both routes.
 
-Write your own controller by subclassing `Controller`, listing its parameters in `PARAMETERS`, and
-registering the class in the `rail_abs_controller.plugins` entry-point group.
+Write your own controller by subclassing `Controller`, listing its parameters in `PARAMETERS` and
+the optional inputs it reads in `INPUTS`, and registering the class in the
+`rail_abs_controller.plugins` entry-point group.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ from rail_abs_controller.errors import ControllerParameterError
 MODE_APPLY = 0  # pressure follows the driver's demand
 MODE_HOLD = 1  # valve holds the present pressure
 MODE_VENT = 2  # valve vents the cylinder
+
+# Optional inputs a controller may read: ControllerInput.axle_speed_measured comes from the
+# sensors (rail/sensors/axle_speed), ControllerInput.pressure from the brake status.
+OPTIONAL_INPUTS = ("sensors", "brake_status")
 
 
 @dataclass(frozen=True)
@@ -44,11 +49,11 @@ class ControllerInput:
     demand_pressure: float  # driver's demanded cylinder pressure (Pa)
     wheel_radius: float  # nominal rolling radius r0 (m)
     omega: tuple[float, ...]  # wheel spin speed per axle, mean of left and right (rad/s)
-    axle_speed_measured: tuple[float, ...]  # sensor axle speed per axle (rad/s)
+    axle_speed_measured: tuple[float, ...]  # sensor axle speed per axle (rad/s); "sensors"
     creepage_x: tuple[float, ...]  # longitudinal creepage per axle, the larger wheel (-)
     creepage_y: tuple[float, ...]  # lateral creepage per axle (-)
     slip_resultant: tuple[float, ...]  # resultant creepage per axle, the larger wheel (-)
-    pressure: tuple[float, ...]  # present cylinder pressure per axle (Pa)
+    pressure: tuple[float, ...]  # present cylinder pressure per axle (Pa); "brake_status"
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,9 @@ class Controller(ABC):
 
     NAME: ClassVar[str]
     PARAMETERS: ClassVar[Mapping[str, ParamSpec]]
+    # the optional inputs step() reads, from OPTIONAL_INPUTS; the host subscribes to these only
+    # and fills the fields of the others with NaN (truth state and demand always come)
+    INPUTS: ClassVar[frozenset[str]] = frozenset(OPTIONAL_INPUTS)
 
     def __init__(self, n_axles: int, params: Mapping[str, float] | None = None) -> None:
         if n_axles < 1:

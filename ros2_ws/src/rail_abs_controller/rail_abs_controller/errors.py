@@ -11,3 +11,7 @@ class ControllerParameterError(ControllerError, ValueError):
 
 class PluginNotFoundError(ControllerError, LookupError):
     """No controller plugin is registered under the requested name."""
+
+
+class PluginInterfaceError(ControllerError, ValueError):
+    """A controller plugin class declares something the interface does not allow."""

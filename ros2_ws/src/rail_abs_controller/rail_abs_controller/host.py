@@ -1,13 +1,16 @@
 """The controller host node: runs any controller plugin behind the topic contract.
 
-It joins the plant's truth state, brake status and sensors with the driver's demand by exact
-stamp (the lock-step contract: everything for step k carries stamp t_k), builds a
-`ControllerInput`, calls the plugin's `step`, and publishes `rail/brake/command` with the answered
-stamp and `rail/abs/status`. A plugin that raises falls back to the driver's demand.
+It joins the plant's truth state with the optional inputs its plugin reads (sensors, brake
+status; `Controller.INPUTS`) by exact stamp (the lock-step contract: everything for step k
+carries stamp t_k), and with the driver's demand that answers that state: one stamped t_k, or an
+earlier one whose horizons cover it (BrakeDemand.msg). It then builds a `ControllerInput`, calls
+the plugin's `step`, and publishes `rail/brake/command` with the answered stamp and
+`rail/abs/status`. A plugin that raises falls back to the driver's demand.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Sequence
 from functools import partial
@@ -22,6 +25,7 @@ from rail_abs_controller.ros import (
     declare_float,
     declare_int,
     declare_str,
+    demand_holds,
     spin_node,
     stamp_ns,
     wait_for_subscribers,
@@ -35,7 +39,10 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 
-_SOURCES = ("state", "demand", "status", "sensors")
+_OPTIONAL = {  # ControllerInput source: (message type, topic)
+    "sensors": (AxleSpeed, "rail/sensors/axle_speed"),
+    "brake_status": (BrakeStatus, "rail/brake/status"),
+}
 
 
 class ControllerHost(Node):
@@ -61,38 +68,63 @@ class ControllerHost(Node):
         )
         self._plugin_cls(1, self._plugin_params)  # validate parameters before any message
         self._controller: Controller | None = None
-        self._pending: dict[int, dict[str, Any]] = {}
+        self._pending: dict[int, dict[str, Any]] = {}  # stamp: {source: message}
+        self._demands: dict[int, BrakeDemand] = {}  # stamp: demands not yet in force
+        self._demand: BrakeDemand | None = None  # the demand in force
         self._faulted = False
         self._pub_command = self.create_publisher(BrakeCommand, "rail/brake/command", LOSSLESS_QOS)
         self._pub_status = self.create_publisher(AbsStatus, "rail/abs/status", LOSSLESS_QOS)
-        for source, msg_type, topic in (
-            ("state", TruthState, "rail/truth/state"),
-            ("demand", BrakeDemand, "rail/brake/demand"),
-            ("status", BrakeStatus, "rail/brake/status"),
-            ("sensors", AxleSpeed, "rail/sensors/axle_speed"),
-        ):
+        self._needs = {"state", *self._plugin_cls.INPUTS}
+        sources = {"state": (TruthState, "rail/truth/state")}
+        sources.update({name: _OPTIONAL[name] for name in sorted(self._plugin_cls.INPUTS)})
+        for source, (msg_type, topic) in sources.items():
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
-        self.get_logger().info(f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}")
+        self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
+        self.get_logger().info(
+            f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}, "
+            f"reading {sorted(sources)} and the demand"
+        )
 
     def _store(self, source: str, msg: Any) -> None:
-        stamp = msg.header.stamp
-        key = stamp_ns(stamp)
-        entry = self._pending.setdefault(key, {})
-        entry[source] = msg
-        if all(src in entry for src in _SOURCES):
-            del self._pending[key]
-            for old in [k for k in self._pending if k < key]:
-                del self._pending[old]  # a stamp that never completed is stale by now
-            self._answer(entry)
+        self._pending.setdefault(stamp_ns(msg.header.stamp), {})[source] = msg
+        self._answer_ready()
 
-    def _answer(self, entry: dict[str, Any]) -> None:
-        state: TruthState = entry["state"]
-        demand: BrakeDemand = entry["demand"]
-        status: BrakeStatus = entry["status"]
-        sensors: AxleSpeed = entry["sensors"]
-        inp = controller_input(state, demand, status, sensors, self._wheel_radius)
+    def _on_demand(self, msg: BrakeDemand) -> None:
+        self._demands[stamp_ns(msg.header.stamp)] = msg
+        self._answer_ready()
+
+    def _answer_ready(self) -> None:
+        """Answer, oldest first, each stamp whose inputs and demand are all there."""
+        for key in sorted(self._pending):
+            entry = self._pending[key]
+            if not self._needs <= entry.keys():
+                continue
+            demand = self._demand_for(key, entry["state"])
+            if demand is None:
+                return  # later states need this demand, or a newer one, too
+            for old in [k for k in self._pending if k <= key]:
+                del self._pending[old]  # an older stamp that never completed is stale by now
+            self._answer(entry, demand)
+
+    def _demand_for(self, key: int, state: TruthState) -> BrakeDemand | None:
+        """The demand answering the state stamped key, or None while it is still to come."""
+        arrived = [k for k in self._demands if k <= key]
+        if arrived:
+            self._demand = self._demands[max(arrived)]
+            for k in arrived:
+                del self._demands[k]
+        demand = self._demand
+        if demand is not None and demand_holds(demand, state.header.stamp, state.s):
+            return demand
+        return None
+
+    def _answer(self, entry: dict[str, Any], demand: BrakeDemand) -> None:
+        inp = controller_input(
+            entry["state"], demand, entry.get("brake_status"), entry.get("sensors"),
+            self._wheel_radius,
+        )  # fmt: skip
         out = self._step(inp)
-        self._publish(state, inp, out)
+        self._publish(entry["state"], inp, out)
 
     def _step(self, inp: ControllerInput) -> ControllerOutput:
         n_axles = len(inp.slip_resultant)
@@ -141,11 +173,14 @@ class ControllerHost(Node):
 def controller_input(
     state: TruthState,
     demand: BrakeDemand,
-    status: BrakeStatus,
-    sensors: AxleSpeed,
+    status: BrakeStatus | None,
+    sensors: AxleSpeed | None,
     wheel_radius: float,
 ) -> ControllerInput:
-    """Per-axle controller view of step k; the larger creepage of the two wheels counts."""
+    """Per-axle controller view of step k; the larger creepage of the two wheels counts.
+
+    Without sensors or brake status (the plugin does not read them) their fields are NaN."""
+    unread = (math.nan,) * len(state.omega_left)
     return ControllerInput(
         t=state.header.stamp.sec + state.header.stamp.nanosec * 1e-9,
         step=int(state.step),
@@ -156,11 +191,11 @@ def controller_input(
         omega=tuple(
             0.5 * (wl + wr) for wl, wr in zip(state.omega_left, state.omega_right, strict=True)
         ),
-        axle_speed_measured=tuple(float(w) for w in sensors.axle_speed),
+        axle_speed_measured=unread if sensors is None else tuple(map(float, sensors.axle_speed)),
         creepage_x=_larger(state.creepage_x_left, state.creepage_x_right),
         creepage_y=tuple(float(c) for c in state.creepage_y),
         slip_resultant=_larger(state.creepage_resultant_left, state.creepage_resultant_right),
-        pressure=tuple(float(p) for p in status.pressure),
+        pressure=unread if status is None else tuple(map(float, status.pressure)),
     )
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import importlib
 from importlib.metadata import entry_points
 
-from rail_abs_controller.api import Controller
-from rail_abs_controller.errors import PluginNotFoundError
+from rail_abs_controller.api import OPTIONAL_INPUTS, Controller
+from rail_abs_controller.errors import PluginInterfaceError, PluginNotFoundError
 
 GROUP = "rail_abs_controller.plugins"
 
@@ -37,7 +37,11 @@ def _import_path(path: str) -> object:
 
 
 def _check(name: str, obj: object) -> type[Controller]:
-    if isinstance(obj, type) and issubclass(obj, Controller):
-        return obj
-    msg = f"plugin = {name!r}: {obj!r} is not a rail_abs_controller.api.Controller subclass"
-    raise PluginNotFoundError(msg)
+    if not (isinstance(obj, type) and issubclass(obj, Controller)):
+        msg = f"plugin = {name!r}: {obj!r} is not a rail_abs_controller.api.Controller subclass"
+        raise PluginNotFoundError(msg)
+    unknown = sorted(set(obj.INPUTS) - set(OPTIONAL_INPUTS))
+    if unknown:
+        msg = f"plugin = {name!r}: INPUTS {unknown} unknown; allowed: {list(OPTIONAL_INPUTS)}"
+        raise PluginInterfaceError(msg)
+    return obj

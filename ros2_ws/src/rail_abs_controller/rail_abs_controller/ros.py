@@ -33,6 +33,21 @@ def stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def stamp_seconds(stamp: Any) -> float:
+    """A builtin_interfaces/Time in seconds, computed as the BrakeDemand horizons are read."""
+    return int(stamp.sec) + int(stamp.nanosec) * 1e-9
+
+
+def demand_holds(demand: Any, state_stamp: Any, s: float) -> bool:
+    """Whether a BrakeDemand answers the state stamped state_stamp at position s (m): its own
+    stamp, or a later state before both of its horizons (BrakeDemand.msg)."""
+    answered, state = stamp_ns(demand.header.stamp), stamp_ns(state_stamp)
+    if answered == state:
+        return True
+    t = stamp_seconds(state_stamp)
+    return answered < state and t < demand.valid_until_time and s < demand.valid_until_distance
+
+
 @contextmanager
 def ros_session(args: Sequence[str] | None, own_signals: bool = False) -> Iterator[None]:
     """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None).

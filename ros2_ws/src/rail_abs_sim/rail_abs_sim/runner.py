@@ -182,7 +182,12 @@ class Graph:
 
 
 def node_processes(
-    scenario: Scenario, scenario_path: Path, run_dir: Path, mode: str, dt: float = 0.0
+    scenario: Scenario,
+    scenario_path: Path,
+    run_dir: Path,
+    mode: str,
+    dt: float = 0.0,
+    driver_every_step: bool = False,
 ) -> list[NodeProcess]:
     """The graph for a scenario, with one params file per node under run_dir/params."""
     params_dir = run_dir / "params"
@@ -216,7 +221,11 @@ def node_processes(
             "driver",
             "rail_abs_sim",
             "driver",  # its demand goes to the plant, the recorder and the controller, if any
-            {"scenario": str(scenario_path), "expected_subscribers": 2 + has_controller},
+            {
+                "scenario": str(scenario_path),
+                "expected_subscribers": 2 + has_controller,
+                "every_step": driver_every_step,
+            },
             True,
         ),
         (
@@ -227,6 +236,7 @@ def node_processes(
                 "scenario": str(scenario_path),
                 "mode": mode,
                 "expect_controller": has_controller,
+                "controller_inputs": controller_inputs(scenario),
                 "expect_recorder": True,
                 "dt": dt,
                 "stay_after_end": True,
@@ -263,6 +273,13 @@ def controller_parameters(scenario: Scenario) -> dict[str, Any]:
     params.update({key: float(value) for key, value in scenario.controller_params.items()})
     params["wheel_radius"] = float(scenario.params.r0)
     return params
+
+
+def controller_inputs(scenario: Scenario) -> str:
+    """The optional inputs the scenario's controller reads, as the plant's parameter wants them."""
+    if scenario.controller is None:
+        return ""
+    return ",".join(sorted(plugin_loader.load(scenario.controller).INPUTS))
 
 
 def check_controller(scenario: Scenario) -> None:
@@ -316,6 +333,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--dt", type=float, default=0.0, help="control period override (s)")
     parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the graph (0-101)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument(
+        "--driver-every-step",
+        action="store_true",
+        help="the driver answers every state, not only where its demand changes (same results)",
+    )
     return parser.parse_args(argv)
 
 
@@ -355,7 +377,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 def run(scenario: Scenario, scenario_path: Path, run_dir: Path, args: argparse.Namespace) -> int:
     run_dir.mkdir(parents=True)
     graph = Graph(
-        node_processes(scenario, scenario_path, run_dir, args.mode, args.dt),
+        node_processes(
+            scenario, scenario_path, run_dir, args.mode, args.dt, args.driver_every_step
+        ),
         isolated_env(args.domain_id),
         Progress(sys.stderr, args.quiet),
     )

@@ -9,6 +9,7 @@ do at a few km/h.
 from __future__ import annotations
 
 from types import MappingProxyType
+from typing import ClassVar
 
 from rail_abs_controller.api import (
     MODE_APPLY,
@@ -24,6 +25,7 @@ class BangBang(Controller):
     """Two-state valve control on the resultant creepage, with hysteresis."""
 
     NAME = "bang_bang"
+    INPUTS: ClassVar[frozenset[str]] = frozenset()  # creepages and demand are all it reads
     PARAMETERS = MappingProxyType(
         {
             "threshold": ParamSpec(0.18, 0.0, 1.0, "resultant creepage above which to vent (-)"),

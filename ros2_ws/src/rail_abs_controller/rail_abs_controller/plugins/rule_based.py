@@ -35,6 +35,7 @@ class RuleBased(Controller):
     """Speed-difference and deceleration rules on measured axle speeds, with a reference speed."""
 
     NAME = "rule_based"
+    INPUTS = frozenset({"sensors", "brake_status"})  # measured axle speeds, cylinder pressure
     PARAMETERS = MappingProxyType(
         {
             "dv_vent": ParamSpec(0.3, 0.0, 10.0, "absolute speed difference to vent (m/s)"),

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..bag.reader import BagData, TopicSeries
 
@@ -255,6 +256,13 @@ def stamps(series: TopicSeries) -> np.ndarray:
     if "header.stamp" in series.fields:
         return np.asarray(series["header.stamp"], dtype=float)
     return np.asarray(series.t, dtype=float)
+
+
+def demand_in_force(demand: TopicSeries, t: ArrayLike) -> np.ndarray:
+    """For each time t (s), the index into demand of the BrakeDemand in force: the newest one
+    stamped at or before t, since the driver publishes changes only (BrakeDemand.msg); -1 before
+    the first."""
+    return np.searchsorted(stamps(demand), np.asarray(t, dtype=float), side="right") - 1
 
 
 def sample_durations(t: np.ndarray) -> np.ndarray:

@@ -211,6 +211,8 @@ def _demand(step: _Step) -> Any:
         demand=fraction,
         emergency=False,
         pressure=fraction * FULL_PRESSURE,
+        valid_until_time=0.0,  # one demand per step, each for its own stamp
+        valid_until_distance=0.0,
     )
 
 

@@ -119,6 +119,15 @@ class Scenario:
                 demand, emergency = step.demand, step.emergency
         return demand, emergency, self.pressure_for(demand, emergency)
 
+    def demand_horizon(self, t: float, s: float) -> tuple[float, float]:
+        """(time in s, position in m) of the next profile step not yet reached at (t, s).
+
+        demand_at is constant for every t' in [t, time) and s' in [s, position), since time runs
+        forward and the train does not roll back; inf where no step of that kind is ahead."""
+        times = [st.at for st in self.driver_steps if st.trigger == "time" and t < st.at]
+        places = [st.at for st in self.driver_steps if st.trigger == "position" and s < st.at]
+        return min(times, default=math.inf), min(places, default=math.inf)
+
     def pressure_for(self, demand: float, emergency: bool) -> float:
         """Cylinder pressure of a demand: p_emergency, else demand * p_full_service (Pa)."""
         return self.p_emergency if emergency else demand * self.p_full_service

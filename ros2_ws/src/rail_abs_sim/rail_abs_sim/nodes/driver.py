@@ -1,8 +1,11 @@
-"""The driver node: the scenario's brake-demand profile, answered for every plant state.
+"""The driver node: the scenario's brake-demand profile, published when it changes.
 
-Each TruthState (step k, stamp t_k, position s_k) gets one BrakeDemand with the same stamp, so the
-plant and the controller can join demand and state exactly (lock-step), and the profile may be
-keyed on time or on position along the track.
+The driver reads every TruthState (stamp t_k, position s_k). When its last demand does not cover
+that state, it publishes a BrakeDemand stamped t_k, with the horizons up to which it holds: the
+next time and the next position at which the profile steps (Scenario.demand_horizon). The plant
+and the controller then know the demand of every state exactly (lock-step) without the driver
+answering each one, and the profile may be keyed on time or on position along the track. With
+`every_step` the driver answers every state instead, each demand covering its own stamp only.
 """
 
 from __future__ import annotations
@@ -14,9 +17,12 @@ from rclpy.node import Node
 
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
+    declare_bool,
     declare_int,
     declare_str,
+    demand_holds,
     spin_node,
+    stamp_seconds,
     wait_for_subscribers,
 )
 from rail_abs_msgs.msg import BrakeDemand, TruthState
@@ -37,6 +43,10 @@ class Driver(Node):
         self._subscribers = declare_int(
             self, "expected_subscribers", 1, "subscribers to wait for before answering", 1, 100
         )
+        self._every_step = declare_bool(
+            self, "every_step", False, "answer every state, not only where the demand changes"
+        )
+        self._last: BrakeDemand | None = None
         self._pub = self.create_publisher(BrakeDemand, topics.DEMAND, LOSSLESS_QOS)
         self.create_subscription(TruthState, topics.TRUTH, self._answer, LOSSLESS_QOS)
         self.get_logger().info(f"driver profile of scenario {self.scenario.name!r}")
@@ -45,7 +55,9 @@ class Driver(Node):
         if self._subscribers:
             wait_for_subscribers(self, self._pub, self._subscribers)
             self._subscribers = 0
-        t = state.header.stamp.sec + state.header.stamp.nanosec * 1e-9
+        if self._last is not None and demand_holds(self._last, state.header.stamp, state.s):
+            return
+        t = stamp_seconds(state.header.stamp)
         fraction, emergency, pressure = self.scenario.demand_at(t, state.s)
         demand = BrakeDemand()
         demand.header.stamp = state.header.stamp
@@ -53,7 +65,12 @@ class Driver(Node):
         demand.demand = float(fraction)
         demand.emergency = bool(emergency)
         demand.pressure = float(pressure)
+        if not self._every_step:
+            demand.valid_until_time, demand.valid_until_distance = self.scenario.demand_horizon(
+                t, state.s
+            )
         self._pub.publish(demand)
+        self._last = demand
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -1,9 +1,10 @@
 """The plant node: owns the wheelset model, simulated time and the brake unit's supervision.
 
 Lock-step (default): for step k the plant publishes the truth state, the sensors, the brake status
-and /clock, all stamped t_k; it waits for the driver's demand and the controller's command that
-answer t_k; the supervisor turns them into valve commands; the model advances one period to
-t_{k+1}. Results do not depend on machine load. Real-time mode paces the steps by the wall clock
+and /clock, all stamped t_k. It waits for the controller's command that answers t_k, and for the
+driver's demand where the demand in force does not cover t_k (BrakeDemand.msg). The supervisor
+turns them into valve commands, and the model advances one period to t_{k+1}. Results do not
+depend on machine load. Real-time mode paces the steps by the wall clock
 and uses the latest command, measuring latency and deadline misses (rail/sim/timing).
 
 The run ends when the vehicle is at rest, or at the scenario's time or distance limit. The final
@@ -24,12 +25,14 @@ from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from rail_abs_controller.api import OPTIONAL_INPUTS
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     MessageLoop,
     declare_bool,
     declare_float,
     declare_str,
+    demand_holds,
     run_node,
     stamp_ns,
 )
@@ -50,6 +53,7 @@ from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 _TRUTH_ARRAYS = tuple(f.name for f in fields(TruthSample) if f.type == "tuple[float, ...]")
 _TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
+_INPUT_TOPICS = {"sensors": topics.SENSORS, "brake_status": topics.BRAKE_STATUS}
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,7 @@ class PlantNodeParams:
     mode: str  # lockstep | realtime
     expect_controller: bool  # a controller answers each state (False: ABS off)
     expect_recorder: bool  # wait for a recorder before the first step
+    controller_inputs: tuple[str, ...]  # optional inputs the controller reads (OPTIONAL_INPUTS)
     answer_timeout: float  # lock-step wall wait for one answer (s)
     start_timeout: float  # wall wait for the graph to connect (s)
     settle_time: float  # wall wait after the graph connected (s)
@@ -81,6 +86,11 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         expect_recorder=declare_bool(
             node, "expect_recorder", False, "wait for a recorder before the first step"
         ),
+        controller_inputs=_inputs(declare_str(
+            node, "controller_inputs", "",
+            "comma-separated optional inputs the controller reads (sensors, brake_status): the "
+            "plant waits for it to subscribe to them before the first step",
+        )),
         answer_timeout=f(node, "answer_timeout", 10.0, "lock-step wall wait for one answer (s)",
                          0.0, 600.0),
         start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
@@ -103,6 +113,13 @@ def declare_parameters(node: Node) -> PlantNodeParams:
                             "venting: command below this x demand (-)", 0.0, 1.0),
         ),
     )  # fmt: skip
+    unknown = sorted(set(params.controller_inputs) - set(OPTIONAL_INPUTS))
+    if unknown:
+        msg = (
+            f"parameter controller_inputs = {','.join(params.controller_inputs)!r}: "
+            f"{unknown} unknown; allowed: {','.join(OPTIONAL_INPUTS)}"
+        )
+        raise ValueError(msg)
     if params.mode not in ("lockstep", "realtime"):
         msg = f"parameter mode = {params.mode!r}: allowed lockstep | realtime"
         raise ValueError(msg)
@@ -110,6 +127,10 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         msg = "parameter scenario = '': give the scenario file, e.g. -p scenario:=paper.yaml"
         raise ValueError(msg)
     return params
+
+
+def _inputs(text: str) -> tuple[str, ...]:
+    return tuple(item.strip() for item in text.split(",") if item.strip())
 
 
 class PlantNode(Node):
@@ -127,6 +148,7 @@ class PlantNode(Node):
         self._commands: dict[int, BrakeCommand] = {}
         self._demands: dict[int, BrakeDemand] = {}
         self._valve: ValveState | None = None
+        self._demand: BrakeDemand | None = None  # the demand in force
         self._demand_pressure = 0.0
         self._missed = False
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
@@ -223,9 +245,17 @@ class PlantNode(Node):
 
     # ---------------------------------------------------------------- the step loop
 
-    def _answered(self, step: int, wait_for_command: bool) -> bool:
+    def _answered(self, out: PlantOutput, wait_for_command: bool) -> bool:
         command_ok = not (wait_for_command and self.params.expect_controller)
-        return (command_ok or step in self._commands) and step in self._demands
+        return (command_ok or out.k in self._commands) and self._demand_known(out)
+
+    def _demand_known(self, out: PlantOutput) -> bool:
+        """A demand answering step k has come: stamped t_k, or in force and covering t_k."""
+        if out.k in self._demands:
+            return True
+        known = [k for k in self._demands if k < out.k]
+        demand = self._demands[max(known)] if known else self._demand
+        return demand is not None and demand_holds(demand, _stamp(out.k * self.dt_ns), out.truth.s)
 
     def valve_for(self, step: int, t: float, demand_pressure: float) -> tuple[float, ...]:
         """Supervised valve commands for the period after step (ABS off: the demand itself)."""
@@ -245,6 +275,7 @@ class PlantNode(Node):
         """The demand answering step (or the newest older one; else the last known), in Pa."""
         demand = _take_newest(self._demands, step)
         if demand is not None:
+            self._demand = demand
             self._demand_pressure = float(demand.pressure)
         return self._demand_pressure
 
@@ -277,7 +308,10 @@ class PlantNode(Node):
             checks += [
                 self.count_publishers(topics.COMMAND) >= 1,
                 self.count_subscribers(topics.COMMAND) >= 1 + recorder,  # plant, recorder
-                self._pubs[topics.BRAKE_STATUS].get_subscription_count() >= 1 + recorder,
+            ]
+            checks += [
+                self._pubs[_INPUT_TOPICS[name]].get_subscription_count() >= 1 + recorder
+                for name in self.params.controller_inputs
             ]
         if recorder:
             checks += [pub.get_subscription_count() >= 1 for pub in self._pubs.values()]
@@ -295,16 +329,17 @@ class PlantNode(Node):
             return SimStatus.END_DISTANCE, f"distance {end.distance} m reached"
         return None
 
-    def wait_for_answer(self, loop: MessageLoop, step: int) -> None:
+    def wait_for_answer(self, loop: MessageLoop, out: PlantOutput) -> None:
         """Lock-step: spin until step is answered, or until a timeout or a peer has gone.
 
         After the controller has missed a step the plant waits for the driver only (a dead
         controller would otherwise cost the timeout at every step), until any command arrives
         again, which a live controller soon sends."""
+        step = out.k
         deadline = time.monotonic() + self.params.answer_timeout
         missed_before = self._missed
-        while not self._answered(step, wait_for_command=not self._missed):
-            if self._peer_gone(step) or time.monotonic() >= deadline:
+        while not self._answered(out, wait_for_command=not self._missed):
+            if self._peer_gone(out) or time.monotonic() >= deadline:
                 loop.spin_once(timeout_sec=0.0)
                 break
             loop.spin_once(timeout_sec=0.01)
@@ -314,9 +349,9 @@ class PlantNode(Node):
                 state = "not answered" if self._missed else "answered again"
                 self.get_logger().warning(f"step {step}: the controller {state}")
 
-    def _peer_gone(self, step: int) -> bool:
-        """A peer that still owes step its answer has left the graph."""
-        if step not in self._demands and self.count_publishers(topics.DEMAND) == 0:
+    def _peer_gone(self, out: PlantOutput) -> bool:
+        """A peer that still owes step k its answer has left the graph."""
+        if not self._demand_known(out) and self.count_publishers(topics.DEMAND) == 0:
             return True
         waiting_for_command = self.params.expect_controller and not self._missed
         return waiting_for_command and self.count_publishers(topics.COMMAND) == 0
@@ -342,7 +377,7 @@ class PlantNode(Node):
                 next_progress += self.params.progress_period or math.inf
             end = self.end_reason(out)
             if self.params.mode == "lockstep":
-                self.wait_for_answer(loop, out.k)
+                self.wait_for_answer(loop, out)
             else:
                 next_tick += period
                 self.spin_until(loop, next_tick)

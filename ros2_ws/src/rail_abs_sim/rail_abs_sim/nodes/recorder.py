@@ -80,7 +80,7 @@ class Recorder(Node):
             19,
         )
         if niceness:
-            os.nice(niceness)
+            renice_process(niceness)
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)
@@ -184,6 +184,17 @@ class Recorder(Node):
         if not unexplained:
             return []
         return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
+
+
+def renice_process(increment: int) -> None:
+    """Raise the niceness of every thread of this process by increment.
+
+    os.nice() changes the calling thread only on Linux, and the DDS threads that receive the
+    messages were started with the ROS context, before the node could read its parameters."""
+    for tid in (int(name) for name in os.listdir("/proc/self/task")):
+        with contextlib.suppress(ProcessLookupError):  # a thread that has ended meanwhile
+            niceness = os.getpriority(os.PRIO_PROCESS, tid)
+            os.setpriority(os.PRIO_PROCESS, tid, min(niceness + increment, 19))
 
 
 def say(text: str) -> None:
