@@ -20,7 +20,11 @@ from rail_abs_controller.api import (
     ControllerOutput,
     ParamSpec,
 )
-from rail_abs_controller.errors import ControllerParameterError, PluginNotFoundError
+from rail_abs_controller.errors import (
+    ControllerParameterError,
+    PluginInterfaceError,
+    PluginNotFoundError,
+)
 from rail_abs_controller.plugins.bang_bang import BangBang
 from rail_abs_controller.plugins.rule_based import RuleBased
 from rail_abs_sim.analysis.metrics import demand_in_force
@@ -103,6 +107,22 @@ def test_bad_plugin_parameter_is_named(key, value):
         BangBang(1, {key: value})
 
 
+class ReadsLidar(BangBang):
+    """Declares an input no topic provides."""
+
+    INPUTS = frozenset({"sensors", "lidar"})
+
+
+def test_unknown_plugin_input_is_named():
+    with pytest.raises(PluginInterfaceError, match=r"INPUTS \['lidar'\] unknown"):
+        plugin_loader.load(f"{__name__}:ReadsLidar")
+
+
+def test_shipped_plugins_declare_what_they_read():
+    assert not BangBang.INPUTS  # truth state and demand only
+    assert set(RuleBased.INPUTS) == {"sensors", "brake_status"}
+
+
 def test_unknown_plugin_parameter_is_named():
     with pytest.raises(ControllerParameterError, match="unknown parameter"):
         BangBang(1, {"gain": 1.0})
@@ -164,3 +184,22 @@ def test_own_controller_through_the_graph(tmp_path):
     fast = bag["/rail/truth/state"]["v"] > 10.5
     in_force = demand["pressure"][demand_in_force(demand, command["header.stamp"])]
     np.testing.assert_allclose(command["pressure"][fast, 0], 0.5 * in_force[fast])
+
+
+@pytest.mark.graph
+def test_rule_based_through_the_graph_matches_in_process(tmp_path):
+    """rule_based reads the sensors and the brake status (its INPUTS): the host joins them by
+    stamp, the plant waits for their subscriptions, and the run equals the in-process one."""
+    scenario = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    scenario["controller"] = {"name": "rule_based", "params": {}}
+    path = tmp_path / "rule_based.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    result = run_graph(str(path), tmp_path / "run", "--dt", "0.01")
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
+    bag = read_bag(tmp_path / "run" / "bag")
+    assert set(bag["/rail/abs/status"]["controller"]) == {"rule_based"}
+    reference = run(load_scenario(path), dt=0.01)
+    truth = bag["/rail/truth/state"]
+    assert len(truth) == len(reference.t)
+    assert truth["s"][-1] == pytest.approx(reference.s[-1], rel=1e-3)
+    np.testing.assert_allclose(bag["/rail/brake/command"]["pressure"], reference.command)

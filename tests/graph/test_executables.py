@@ -89,6 +89,12 @@ def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
             {"scenario": PAPER, "command_timeout": "-1.0"},
             "command_timeout",
         ),
+        (
+            "rail_abs_sim",
+            "plant",
+            {"scenario": PAPER, "controller_inputs": "sensors,lidar"},
+            "controller_inputs",
+        ),
         ("rail_abs_sim", "driver", {}, "scenario"),
         ("rail_abs_sim", "recorder", {}, "bag"),
         ("rail_abs_sim", "player", {"bag": "/no/such/bag"}, "bag"),
@@ -109,6 +115,26 @@ def test_bad_parameter_refuses_to_start(package, name, params, named):
     assert result.returncode == 2, result.stderr
     assert named in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_recorder_renices_every_thread(tmp_path):
+    """Its DDS threads start with the ROS context, before the node reads `nice`: all must follow,
+    or the recorder's message handling competes with the lock-step chain at full priority."""
+    params = {"bag": str(tmp_path / "bag"), "nice": 7}
+    log = tmp_path / "node.log"
+    process = start(node_argv("rail_abs_sim", "recorder", params), log, STARTED["recorder"])
+    try:
+        tasks = Path(f"/proc/{process.pid}/task")
+        niceness = {
+            task.name: int((task / "stat").read_text().rsplit(")", 1)[1].split()[16])
+            for task in tasks.iterdir()
+        }
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=20)
+    assert len(niceness) > 5, niceness  # the main thread and the DDS threads
+    assert set(niceness.values()) == {7}, niceness
+    assert process.returncode == 0, log.read_text()
 
 
 def test_recorder_never_overwrites_a_bag(tmp_path):
