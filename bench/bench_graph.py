@@ -5,9 +5,11 @@
 Prints, each measured in this run:
 1. the lock-step real-time factor of the paper's stop at 100 Hz with the recorder on: simulated
    stop time over the wall time of the plant's step loop (from its "running" to its "run over"
-   log line), and over the runner's whole wall time, start-up included;
+   log line), and over the runner's whole wall time, start-up included; median, min and max of
+   --repeat runs, and the same for a driver that answers every state (--driver-every-step);
 2. the graph's cycle time (loop wall time per step) against a bare rclpy ping-pong round trip
-   between two processes (bench/pingpong.py), and their ratio;
+   between two processes (bench/pingpong.py), and their ratio; also the cycle less the compute
+   of one step (the in-process run of the same scenario, plant and controller, per step);
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import re
@@ -30,6 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.model.simulate import run as run_in_process
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
@@ -63,7 +68,7 @@ def ping_pong(count: int, domain: int) -> list[float]:
     return json.loads(out.stdout)
 
 
-def graph_run(out: Path, mode: str, domain: int) -> tuple[float, float, Path]:
+def graph_run(out: Path, mode: str, domain: int, *extra: str) -> tuple[float, float, Path]:
     """(loop wall time, runner wall time, run folder) of the paper's stop at 100 Hz."""
     start = time.perf_counter()
     subprocess.run(
@@ -79,6 +84,7 @@ def graph_run(out: Path, mode: str, domain: int) -> tuple[float, float, Path]:
             "--quiet",
             "--domain-id",
             str(domain),
+            *extra,
         ],
         env=env(domain),
         check=True,
@@ -105,9 +111,35 @@ def replay(bag: Path, out: Path, domain: int) -> float:
     return time.perf_counter() - start
 
 
+def in_process_step() -> float:
+    """Wall time per step of the in-process run of the paper's stop at 100 Hz (plant model,
+    ControllerInput and bang-bang step): the compute one graph cycle carries."""
+    scenario = load_scenario(PAPER)
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        result = run_in_process(scenario, dt=0.01)
+        best = min(best, (time.perf_counter() - start) / result.steps)
+    return best
+
+
+def lockstep_runs(tmp: Path, repeat: int, label: str, *extra: str) -> tuple[list[float], Path]:
+    """Loop wall times of repeat lock-step runs; the folder of the last."""
+    loops = []
+    for i in range(repeat):
+        loop, _, run = graph_run(tmp / f"{label}{i}", "lockstep", 80 + i, *extra)
+        loops.append(loop)
+    return loops, run
+
+
+def spread(values: list[float]) -> str:
+    return f"median {statistics.median(values):.2f}, min {min(values):.2f}, max {max(values):.2f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--round-trips", type=int, default=2000)
+    parser.add_argument("--repeat", type=int, default=5, help="lock-step runs of each kind")
     args = parser.parse_args()
     cpu = next(
         (
@@ -120,21 +152,35 @@ def main() -> None:
     print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
     with tempfile.TemporaryDirectory() as tmp:
         rt = ping_pong(args.round_trips, 91)
-        loop, wall, run = graph_run(Path(tmp) / "lockstep", "lockstep", 92)
+        _, wall, _ = graph_run(Path(tmp) / "whole", "lockstep", 92)
+        loops, run = lockstep_runs(Path(tmp), args.repeat, "lockstep")
+        every, _ = lockstep_runs(Path(tmp), args.repeat, "every", "--driver-every-step")
         bag = read_bag(run / "bag")
         truth = bag["/rail/truth/state"]
         sim_time, steps = float(truth.t[-1]), len(truth)
-        cycle = loop / steps
+        cycles = [loop / steps for loop in loops]
+        cycle = statistics.median(cycles)
+        compute = in_process_step()
         ping_median = statistics.median(rt)
         print(f"lock-step, 100 Hz, recorder on: {steps} steps, {sim_time:.2f} s simulated")
-        print(f"  real-time factor (plant loop): {sim_time / loop:.2f}x   (target >= 10x)")
+        print(
+            f"  real-time factor (plant loop), {args.repeat} runs: "
+            f"{spread([sim_time / loop for loop in loops])}   (target >= 10x)"
+        )
+        print(
+            "  ... driver answering every state (--driver-every-step): "
+            f"{spread([sim_time / loop for loop in every])}"
+        )
         print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
-        print(f"  graph cycle: {cycle * 1e3:.3f} ms per step")
+        print(f"  graph cycle: median {cycle * 1e3:.3f} ms per step")
+        print(f"  in-process run, plant and controller: {compute * 1e3:.3f} ms per step")
         print(
             f"  bare rclpy ping-pong round trip: median {ping_median * 1e3:.3f} ms, "
             f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
         )
         print(f"  ratio cycle / ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
+        overhead = (cycle - compute) / ping_median
+        print(f"  ratio (cycle - in-process step) / ping-pong: {overhead:.2f}")
         replay_wall = replay(run / "bag", Path(tmp) / "replay", 94)
         print(
             f"lock-step playback into bang_bang: {sim_time / replay_wall:.2f}x real time "

@@ -117,23 +117,25 @@ def test_bad_parameter_refuses_to_start(package, name, params, named):
     assert "Traceback" not in result.stderr
 
 
-def test_recorder_renices_every_thread(tmp_path):
-    """Its DDS threads start with the ROS context, before the node reads `nice`: all must follow,
-    or the recorder's message handling competes with the lock-step chain at full priority."""
+def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):
+    """`nice` is for the Python thread that writes the bag. The DDS threads keep their priority
+    and empty the shared-memory queues at once: renicing them as well gained nothing measurable
+    (docs/benchmarks.md) and could let a queue overflow under load."""
     params = {"bag": str(tmp_path / "bag"), "nice": 7}
     log = tmp_path / "node.log"
     process = start(node_argv("rail_abs_sim", "recorder", params), log, STARTED["recorder"])
     try:
         tasks = Path(f"/proc/{process.pid}/task")
         niceness = {
-            task.name: int((task / "stat").read_text().rsplit(")", 1)[1].split()[16])
+            int(task.name): int((task / "stat").read_text().rsplit(")", 1)[1].split()[16])
             for task in tasks.iterdir()
         }
     finally:
         process.send_signal(signal.SIGINT)
         process.wait(timeout=20)
-    assert len(niceness) > 5, niceness  # the main thread and the DDS threads
-    assert set(niceness.values()) == {7}, niceness
+    assert niceness.pop(process.pid) == 7, "the main thread"
+    assert len(niceness) > 5, niceness  # the DDS threads
+    assert set(niceness.values()) == {0}, niceness
     assert process.returncode == 0, log.read_text()
 
 

@@ -74,13 +74,14 @@ class Recorder(Node):
             self,
             "nice",
             0,
-            "raise the process's niceness: the recorder is off the lock-step "
-            "critical path, and its deep queues let it catch up when the CPU is free",
+            "raise the niceness of the thread that writes the bag: it is off the lock-step "
+            "critical path and its deep queues let it catch up when the CPU is free; the DDS "
+            "threads keep theirs and drain the transport at once",
             0,
             19,
         )
         if niceness:
-            renice_process(niceness)
+            os.nice(niceness)  # on Linux: this thread only (tests/graph/test_executables.py)
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)
@@ -184,17 +185,6 @@ class Recorder(Node):
         if not unexplained:
             return []
         return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
-
-
-def renice_process(increment: int) -> None:
-    """Raise the niceness of every thread of this process by increment.
-
-    os.nice() changes the calling thread only on Linux, and the DDS threads that receive the
-    messages were started with the ROS context, before the node could read its parameters."""
-    for tid in (int(name) for name in os.listdir("/proc/self/task")):
-        with contextlib.suppress(ProcessLookupError):  # a thread that has ended meanwhile
-            niceness = os.getpriority(os.PRIO_PROCESS, tid)
-            os.setpriority(os.PRIO_PROCESS, tid, min(niceness + increment, 19))
 
 
 def say(text: str) -> None:
