@@ -54,7 +54,9 @@ def ros_session(args: Sequence[str] | None, own_signals: bool = False) -> Iterat
 
     own_signals: rclpy installs no SIGINT/SIGTERM handlers; the caller handles them (the
     recorder does, to drain its queues into the bag before the context goes down).
-    SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where."""
+    SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where; a fatal
+    signal (SIGSEGV, SIGABRT, ...) dumps them too, into the node's log."""
+    faulthandler.enable(all_threads=True)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=options)
