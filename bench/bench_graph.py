@@ -9,7 +9,7 @@ Prints, each measured in this run:
    --repeat runs, and the same for a driver that answers every state (--driver-every-step);
 2. the graph's cycle time (loop wall time per step) against a bare rclpy ping-pong round trip
    between two processes (bench/pingpong.py), and their ratio; also the cycle less the compute
-   of one step (the in-process run of the same scenario, plant and controller, per step);
+   of one step (in process: the plant's step with its outputs, and the controller's);
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
@@ -28,11 +28,13 @@ import subprocess
 import sys
 import tempfile
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
 
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
 
@@ -112,15 +114,20 @@ def replay(bag: Path, out: Path, domain: int) -> float:
 
 
 def in_process_step() -> float:
-    """Wall time per step of the in-process run of the paper's stop at 100 Hz (plant model,
-    ControllerInput and bang-bang step): the compute one graph cycle carries."""
+    """The compute one graph cycle carries, in s: a step of the in-process run of the paper's
+    stop at 100 Hz (plant model, ControllerInput and bang-bang step) plus Plant.observe(), the
+    outputs the plant node publishes and the in-process run does not build."""
     scenario = load_scenario(PAPER)
     best = math.inf
     for _ in range(3):
         start = time.perf_counter()
         result = run_in_process(scenario, dt=0.01)
         best = min(best, (time.perf_counter() - start) / result.steps)
-    return best
+    plant = Plant.from_scenario(scenario.replace(dt=0.01))
+    for _ in range(200):  # into the braking, where the contact model works hardest
+        plant.advance((scenario.p_emergency,))
+    observe = min(timeit.repeat(plant.observe, number=200, repeat=3)) / 200
+    return best + observe
 
 
 def lockstep_runs(tmp: Path, repeat: int, label: str, *extra: str) -> tuple[list[float], Path]:
@@ -173,7 +180,7 @@ def main() -> None:
         )
         print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
         print(f"  graph cycle: median {cycle * 1e3:.3f} ms per step")
-        print(f"  in-process run, plant and controller: {compute * 1e3:.3f} ms per step")
+        print(f"  in process, plant, outputs and controller: {compute * 1e3:.3f} ms per step")
         print(
             f"  bare rclpy ping-pong round trip: median {ping_median * 1e3:.3f} ms, "
             f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
