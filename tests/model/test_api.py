@@ -53,22 +53,6 @@ def test_shipped_scenarios_load_and_stop(path):
     assert np.all(np.isfinite(result.v)) and np.all(result.omega >= 0.0)
 
 
-def test_demand_profile_by_time_and_position():
-    scenario = make_scenario(
-        driver={
-            "p_full_service": 3.0e5,
-            "p_emergency": 4.5e5,
-            "steps": [
-                {"time": 1.0, "demand": 0.5},
-                {"position": 100.0, "demand": 1.0, "emergency": True},
-            ],
-        }
-    )
-    assert scenario.demand_at(0.5, 0.0) == (0.0, False, 0.0)
-    assert scenario.demand_at(1.5, 10.0) == (0.5, False, 1.5e5)
-    assert scenario.demand_at(2.0, 150.0) == (1.0, True, 4.5e5)
-
-
 def _stepped_driver():
     return make_scenario(
         driver={
@@ -81,6 +65,14 @@ def _stepped_driver():
             ],
         }
     )
+
+
+def test_demand_profile_by_time_and_position():
+    scenario = _stepped_driver()
+    assert scenario.demand_at(0.5, 0.0) == (0.0, False, 0.0)
+    assert scenario.demand_at(1.5, 10.0) == (0.5, False, 1.5e5)
+    assert scenario.demand_at(2.0, 150.0) == (1.0, True, 4.5e5)
+    assert scenario.demand_at(3.5, 150.0) == (0.8, False, 2.4e5)  # the later step in the list wins
 
 
 @pytest.mark.parametrize(
