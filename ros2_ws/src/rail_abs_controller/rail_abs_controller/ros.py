@@ -17,7 +17,11 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerGuardCondition, SignalHandlerOptions
+from rclpy.signals import (
+    SignalHandlerGuardCondition,
+    SignalHandlerOptions,
+    uninstall_signal_handlers,
+)
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -87,13 +91,19 @@ def run_node(
             return 2
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        loop = MessageLoop(node, executor)  # held here: its guard condition outlives the body
         try:
-            body(node, MessageLoop(node, executor))
+            body(node, loop)
         except (KeyboardInterrupt, ExternalShutdownException):
             # the context is shut down: rosout is gone, so say it on stderr, if that is still there
             with suppress(OSError):
                 print(f"[{node.get_name()}] interrupted", file=sys.stderr, flush=True)
         finally:
+            # rclpy's deferred signal thread walks the list of SIGINT guard conditions without a
+            # lock; destroying one (the loop's, the executor's) while it still runs made a node
+            # read freed memory and die by SIGSEGV on a SIGINT under load. Uninstalling joins
+            # that thread, so nothing is destroyed before it has finished.
+            uninstall_signal_handlers()
             executor.remove_node(node)
             node.destroy_node()
         return int(getattr(node, "exit_code", 0))
