@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -115,6 +116,32 @@ def test_bad_parameter_refuses_to_start(package, name, params, named):
     assert result.returncode == 2, result.stderr
     assert named in result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("delay", "said"), [(5.0, "interrupted while starting"), (0.0, "interrupted")]
+)
+def test_sigint_while_starting_or_running_exits_0(delay, said, tmp_path):
+    """run_node, which every node uses: a SIGINT inside the node's constructor or in its loop
+    ends the process with exit 0 and a line on stderr, never a traceback."""
+    script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
+    process = subprocess.Popen(
+        [sys.executable, str(script), str(delay)],
+        env=isolated_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert process.stdout is not None
+    marker = "constructing" if delay else "constructed"
+    while (line := process.stdout.readline()) and marker not in line:
+        pass
+    time.sleep(0.3)  # inside the constructor's sleep, or in the loop
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 0, stderr
+    assert said in stderr
+    assert "Traceback" not in stderr
 
 
 def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):

@@ -89,24 +89,35 @@ def run_node(
         except (ValueError, LookupError, OSError, ParameterException) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        loop = MessageLoop(node, executor)  # held here: its guard condition outlives the body
+        except (KeyboardInterrupt, ExternalShutdownException):
+            uninstall_signal_handlers()
+            _say("interrupted while starting")
+            return 0
+        executor: SingleThreadedExecutor | None = None
+        loop: MessageLoop | None = None  # held here: its guard condition outlives the body
         try:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            loop = MessageLoop(node, executor)
             body(node, loop)
         except (KeyboardInterrupt, ExternalShutdownException):
-            # the context is shut down: rosout is gone, so say it on stderr, if that is still there
-            with suppress(OSError):
-                print(f"[{node.get_name()}] interrupted", file=sys.stderr, flush=True)
+            _say(f"[{node.get_name()}] interrupted")
         finally:
             # rclpy's deferred signal thread walks the list of SIGINT guard conditions without a
             # lock; destroying one (the loop's, the executor's) while it still runs made a node
             # read freed memory and die by SIGSEGV on a SIGINT under load. Uninstalling joins
             # that thread, so nothing is destroyed before it has finished.
             uninstall_signal_handlers()
-            executor.remove_node(node)
+            if executor is not None:
+                executor.remove_node(node)
             node.destroy_node()
         return int(getattr(node, "exit_code", 0))
+
+
+def _say(text: str) -> None:
+    """A line on stderr: after a signal the context, and rosout with it, is gone."""
+    with suppress(OSError):  # stderr may be gone too
+        print(text, file=sys.stderr, flush=True)
 
 
 def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
