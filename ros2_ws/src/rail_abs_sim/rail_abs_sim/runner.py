@@ -47,6 +47,7 @@ EXIT_CONTROLLER_DIED = 3
 EXIT_DIVERGED = 4
 EXIT_INTERRUPTED = 130
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
+SOURCES = ("plant", "player")  # the nodes a run's messages start from
 PROGRESS_PREFIX = "progress:"
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -179,6 +180,18 @@ class Graph:
         for node in chosen:
             node.interrupt()
         return {node.name: node.wait(STOP_TIMEOUT) for node in chosen}
+
+    def stop_in_order(self) -> dict[str, int]:
+        """Stop a run cut short: the source (plant or player) first, so that nothing new is
+        sent; then the nodes that answer it; the recorder last, which takes what is still in
+        flight into the bag before it closes it."""
+        names = [n.name for n in self.nodes if n.process is not None]
+        sources = [n for n in names if n in SOURCES]
+        answering = [n for n in names if n not in SOURCES and n != "recorder"]
+        codes: dict[str, int] = {}
+        for group in (sources, answering, [n for n in names if n == "recorder"]):
+            codes.update(self.stop(group))
+        return codes
 
 
 def node_processes(
@@ -406,7 +419,7 @@ def signals_to(graph: Graph) -> Iterator[None]:
     try:
         yield
     finally:
-        graph.stop([n.name for n in graph.nodes if n.process is not None])
+        graph.stop_in_order()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
@@ -414,7 +427,7 @@ def signals_to(graph: Graph) -> Iterator[None]:
 def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
     """Stop the graph in order, verify the bag, write the summary; the run's exit status."""
     if graph.interrupted:
-        codes = graph.stop()
+        codes = graph.stop_in_order()
         print(
             f"\nrun_scenario: interrupted by signal {graph.interrupted}; stopped {codes}; "
             f"bag kept at {run_dir / 'bag'}",
@@ -424,7 +437,7 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
     failed_critical = [n for n in graph.dead if graph.node(n).critical]
     if failed_critical:
         died = {name: graph.node(name).returncode for name in graph.dead}
-        graph.stop()
+        graph.stop_in_order()
         print(
             f"\nrun_scenario: node(s) died: {died}; see {run_dir / 'logs'}; "
             f"bag kept at {run_dir / 'bag'}",

@@ -204,10 +204,21 @@ def record(node: Recorder, loop: MessageLoop) -> None:
         loop.spin_once(0.05)
         node.poll_end()
     if stop:
-        drained = 0
-        while (taken := loop.spin_once(0.0)) > 0:
+        drained = drain(loop, node.linger, node.grace)
+        say(f"signal {stop[0]}: {drained} queued or in-flight message(s) drained")
+
+
+def drain(loop: MessageLoop, quiet: float, limit: float) -> int:
+    """Take messages until none has come for `quiet` s, or for at most `limit` s: what the
+    queues hold and what DDS still delivers (a recorder behind under load); the count."""
+    drained = 0
+    now = time.monotonic()
+    deadline, last = now + limit, now
+    while (now := time.monotonic()) < deadline and now - last < quiet:
+        if taken := loop.spin_once(0.02):
             drained += taken
-        say(f"signal {stop[0]}: {drained} queued message(s) drained")
+            last = time.monotonic()
+    return drained
 
 
 def main(args: Sequence[str] | None = None) -> int:
