@@ -15,6 +15,7 @@ from rail_abs_controller.api import (
     MODE_APPLY,
     MODE_HOLD,
     MODE_VENT,
+    OPTIONAL_INPUTS,
     Controller,
     ControllerInput,
     ControllerOutput,
@@ -27,6 +28,7 @@ from rail_abs_controller.errors import (
 )
 from rail_abs_controller.plugins.bang_bang import BangBang
 from rail_abs_controller.plugins.rule_based import RuleBased
+from rail_abs_sim import topics
 from rail_abs_sim.analysis.metrics import demand_in_force
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
@@ -116,6 +118,11 @@ class ReadsLidar(BangBang):
 def test_unknown_plugin_input_is_named():
     with pytest.raises(PluginInterfaceError, match=r"INPUTS \['lidar'\] unknown"):
         plugin_loader.load(f"{__name__}:ReadsLidar")
+
+
+def test_optional_inputs_name_the_plants_topics():
+    """The plant waits on, and the host subscribes to, the topics OPTIONAL_INPUTS names."""
+    assert dict(OPTIONAL_INPUTS) == {"sensors": topics.SENSORS, "brake_status": topics.BRAKE_STATUS}
 
 
 def test_shipped_plugins_declare_what_they_read():

@@ -15,6 +15,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import ClassVar
 
 from rail_abs_controller.errors import ControllerParameterError
@@ -23,9 +24,11 @@ MODE_APPLY = 0  # pressure follows the driver's demand
 MODE_HOLD = 1  # valve holds the present pressure
 MODE_VENT = 2  # valve vents the cylinder
 
-# Optional inputs a controller may read: ControllerInput.axle_speed_measured comes from the
-# sensors (rail/sensors/axle_speed), ControllerInput.pressure from the brake status.
-OPTIONAL_INPUTS = ("sensors", "brake_status")
+# Optional inputs a controller may read, with their topics: ControllerInput.axle_speed_measured
+# comes from the sensors, ControllerInput.pressure from the brake status.
+OPTIONAL_INPUTS: Mapping[str, str] = MappingProxyType(
+    {"sensors": "rail/sensors/axle_speed", "brake_status": "rail/brake/status"}
+)
 
 
 @dataclass(frozen=True)

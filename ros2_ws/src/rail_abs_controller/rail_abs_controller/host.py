@@ -19,7 +19,13 @@ from typing import Any
 from rclpy.node import Node
 
 from rail_abs_controller import plugin_loader
-from rail_abs_controller.api import MODE_APPLY, Controller, ControllerInput, ControllerOutput
+from rail_abs_controller.api import (
+    MODE_APPLY,
+    OPTIONAL_INPUTS,
+    Controller,
+    ControllerInput,
+    ControllerOutput,
+)
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     declare_float,
@@ -28,6 +34,8 @@ from rail_abs_controller.ros import (
     demand_holds,
     spin_node,
     stamp_ns,
+    stamp_seconds,
+    take_newest,
     wait_for_subscribers,
 )
 from rail_abs_msgs.msg import (
@@ -39,10 +47,7 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 
-_OPTIONAL = {  # ControllerInput source: (message type, topic)
-    "sensors": (AxleSpeed, "rail/sensors/axle_speed"),
-    "brake_status": (BrakeStatus, "rail/brake/status"),
-}
+_OPTIONAL_TYPES = {"sensors": AxleSpeed, "brake_status": BrakeStatus}  # by OPTIONAL_INPUTS name
 
 
 class ControllerHost(Node):
@@ -76,7 +81,12 @@ class ControllerHost(Node):
         self._pub_status = self.create_publisher(AbsStatus, "rail/abs/status", LOSSLESS_QOS)
         self._needs = {"state", *self._plugin_cls.INPUTS}
         sources = {"state": (TruthState, "rail/truth/state")}
-        sources.update({name: _OPTIONAL[name] for name in sorted(self._plugin_cls.INPUTS)})
+        sources.update(
+            {
+                name: (_OPTIONAL_TYPES[name], OPTIONAL_INPUTS[name])
+                for name in sorted(self._plugin_cls.INPUTS)
+            }
+        )
         for source, (msg_type, topic) in sources.items():
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
         self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
@@ -108,11 +118,9 @@ class ControllerHost(Node):
 
     def _demand_for(self, key: int, state: TruthState) -> BrakeDemand | None:
         """The demand answering the state stamped key, or None while it is still to come."""
-        arrived = [k for k in self._demands if k <= key]
-        if arrived:
-            self._demand = self._demands[max(arrived)]
-            for k in arrived:
-                del self._demands[k]
+        newest = take_newest(self._demands, key)
+        if newest is not None:
+            self._demand = newest
         demand = self._demand
         if demand is not None and demand_holds(demand, state.header.stamp, state.s):
             return demand
@@ -182,7 +190,7 @@ def controller_input(
     Without sensors or brake status (the plugin does not read them) their fields are NaN."""
     unread = (math.nan,) * len(state.omega_left)
     return ControllerInput(
-        t=state.header.stamp.sec + state.header.stamp.nanosec * 1e-9,
+        t=stamp_seconds(state.header.stamp),
         step=int(state.step),
         v=float(state.v),
         acceleration=float(state.acceleration),

@@ -37,6 +37,15 @@ def stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def take_newest(answers: dict[int, Any], key: int) -> Any:
+    """Remove every entry keyed at or before key; return the newest of them, or None."""
+    taken = [k for k in answers if k <= key]
+    newest = answers[max(taken)] if taken else None
+    for k in taken:
+        del answers[k]
+    return newest
+
+
 def stamp_seconds(stamp: Any) -> float:
     """A builtin_interfaces/Time in seconds, computed as the BrakeDemand horizons are read."""
     return int(stamp.sec) + int(stamp.nanosec) * 1e-9

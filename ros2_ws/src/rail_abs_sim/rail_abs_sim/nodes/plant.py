@@ -35,6 +35,7 @@ from rail_abs_controller.ros import (
     demand_holds,
     run_node,
     stamp_ns,
+    take_newest,
 )
 from rail_abs_msgs.msg import (
     AxleSpeed,
@@ -53,7 +54,6 @@ from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 _TRUTH_ARRAYS = tuple(f.name for f in fields(TruthSample) if f.type == "tuple[float, ...]")
 _TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
-_INPUT_TOPICS = {"sensors": topics.SENSORS, "brake_status": topics.BRAKE_STATUS}
 
 
 @dataclass(frozen=True)
@@ -262,7 +262,7 @@ class PlantNode(Node):
         if not self.params.expect_controller:
             self._valve = None
             return (demand_pressure,) * self.model.n_axles
-        command = _take_newest(self._commands, step)
+        command = take_newest(self._commands, step)
         if command is not None:
             answers_t = stamp_ns(command.answers_stamp) * 1e-9
             self.supervisor.accept(command.pressure, answers_t, demand_pressure)
@@ -273,7 +273,7 @@ class PlantNode(Node):
 
     def demand_for(self, step: int) -> float:
         """The demand answering step (or the newest older one; else the last known), in Pa."""
-        demand = _take_newest(self._demands, step)
+        demand = take_newest(self._demands, step)
         if demand is not None:
             self._demand = demand
             self._demand_pressure = float(demand.pressure)
@@ -310,7 +310,7 @@ class PlantNode(Node):
                 self.count_subscribers(topics.COMMAND) >= 1 + recorder,  # plant, recorder
             ]
             checks += [
-                self._pubs[_INPUT_TOPICS[name]].get_subscription_count() >= 1 + recorder
+                self._pubs[OPTIONAL_INPUTS[name]].get_subscription_count() >= 1 + recorder
                 for name in self.params.controller_inputs
             ]
         if recorder:
@@ -451,15 +451,6 @@ def event_message(event: Any) -> SupervisionEvent:
     msg.value = float(event.value)
     msg.detail = event.detail
     return msg
-
-
-def _take_newest(answers: dict[int, Any], step: int) -> Any:
-    """Remove every answer for steps <= step; return the newest of them, or None."""
-    taken = [k for k in answers if k <= step]
-    newest = answers[max(taken)] if taken else None
-    for k in taken:
-        del answers[k]
-    return newest
 
 
 def _stamp(t_ns: int) -> Time:
