@@ -37,6 +37,7 @@ from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
+from rail_abs_sim.runner import isolated_env
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
@@ -44,11 +45,9 @@ STAMP = re.compile(r"\[(\d+\.\d+)\] \[plant\]: (running|run over)")
 
 
 def env(domain: int) -> dict[str, str]:
-    return {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(domain),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    }
+    """The runner's node environment, the ping-pong's too: its Fast DDS profile included, so
+    that the ratio measures the graph, not DDS settings."""
+    return isolated_env(domain)
 
 
 def ping_pong(count: int, domain: int) -> list[float]:

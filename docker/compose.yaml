@@ -11,6 +11,7 @@ x-node: &node
   environment:
     ROS_DOMAIN_ID: "42"
     ROS_AUTOMATIC_DISCOVERY_RANGE: SUBNET
+    FASTRTPS_DEFAULT_PROFILES_FILE: /rail-abs/ros2_ws/install/rail_abs_sim/share/rail_abs_sim/config/fastdds.xml
   volumes:
     - ../runs:/rail-abs/runs
 

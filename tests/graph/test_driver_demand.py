@@ -47,6 +47,7 @@ def runs(stepped, tmp_path_factory):
         result = run_graph(str(stepped), out, "--dt", str(GRAPH_DT), *extra)
         assert result.returncode == 0, result.stderr + result.stdout + explain(out)
         bags[label] = read_bag(out / "bag")
+        bags[f"{label} driver log"] = (out / "logs" / "driver.log").read_text()
     return bags
 
 
@@ -69,6 +70,13 @@ def test_the_driver_publishes_only_where_the_demand_changes(runs):
     pressures = on_change["/rail/brake/demand"]["pressure"]
     assert len(pressures) == len(STEPS), pressures  # 0.6 at 0 s, emergency at 30 m, 0.8 at 4 s
     assert len(every["/rail/brake/demand"]) == len(every["/rail/truth/state"])
+
+
+def test_the_driver_leaves_the_truth_topic_after_its_final_demand(runs):
+    """The last demand holds for good, so the driver stops taking states (the three demands
+    above show that it answered until then)."""
+    assert "final demand sent: no longer reading the truth state" in runs["on_change driver log"]
+    assert "no longer reading" not in runs["every_step driver log"]
 
 
 @pytest.mark.parametrize(

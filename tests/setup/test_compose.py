@@ -38,3 +38,11 @@ def test_services_build_the_set_up_image():
     for name, service in services().items():
         assert service["build"]["dockerfile"] == "docker/Dockerfile", name
         assert service["environment"]["ROS_DOMAIN_ID"] == "42", name
+
+
+def test_services_load_the_installed_fast_dds_profile():
+    for name, service in services().items():
+        profile = service["environment"]["FASTRTPS_DEFAULT_PROFILES_FILE"]
+        assert profile.startswith("/rail-abs/"), f"service {name}: not in the image's WORKDIR"
+        path = REPO / profile.removeprefix("/rail-abs/")
+        assert path.is_file(), f"service {name}: {path} is not installed"

@@ -15,3 +15,7 @@ class PluginNotFoundError(ControllerError, LookupError):
 
 class PluginInterfaceError(ControllerError, ValueError):
     """A controller plugin class declares something the interface does not allow."""
+
+
+class CdrLayoutError(ControllerError, ValueError):
+    """A message has no fixed CDR layout, or values do not fit the layout they are packed into."""

@@ -14,8 +14,9 @@ import math
 import sys
 from collections.abc import Sequence
 from functools import partial
-from typing import Any
+from typing import Any, NamedTuple
 
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 
 from rail_abs_controller import plugin_loader
@@ -26,8 +27,10 @@ from rail_abs_controller.api import (
     ControllerInput,
     ControllerOutput,
 )
+from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
+    PackedPublisher,
     declare_float,
     declare_int,
     declare_str,
@@ -48,6 +51,36 @@ from rail_abs_msgs.msg import (
 )
 
 _OPTIONAL_TYPES = {"sensors": AxleSpeed, "brake_status": BrakeStatus}  # by OPTIONAL_INPUTS name
+
+
+class Stamp(NamedTuple):
+    sec: int  # (s)
+    nanosec: int  # (ns)
+
+
+class Header(NamedTuple):
+    stamp: Stamp
+    frame_id: str
+
+
+class StateView(NamedTuple):
+    """The TruthState fields the host reads, read straight from the message's CDR bytes."""
+
+    header: Header
+    step: int  # (-)
+    s: float  # (m)
+    v: float  # (m/s)
+    acceleration: float  # (m/s^2)
+    omega_left: tuple[float, ...]  # (rad/s)
+    omega_right: tuple[float, ...]  # (rad/s)
+    creepage_x_left: tuple[float, ...]  # (-)
+    creepage_x_right: tuple[float, ...]  # (-)
+    creepage_y: tuple[float, ...]  # (-)
+    creepage_resultant_left: tuple[float, ...]  # (-)
+    creepage_resultant_right: tuple[float, ...]  # (-)
+
+
+_STATE_FIELDS = ("header.stamp.sec", "header.stamp.nanosec", *StateView._fields[1:])
 
 
 class ControllerHost(Node):
@@ -79,21 +112,29 @@ class ControllerHost(Node):
         self._faulted = False
         self._pub_command = self.create_publisher(BrakeCommand, "rail/brake/command", LOSSLESS_QOS)
         self._pub_status = self.create_publisher(AbsStatus, "rail/abs/status", LOSSLESS_QOS)
+        self._command = PackedPublisher(self, self._pub_command)
+        self._status = PackedPublisher(self, self._pub_status)
         self._needs = {"state", *self._plugin_cls.INPUTS}
-        sources = {"state": (TruthState, "rail/truth/state")}
-        sources.update(
-            {
-                name: (_OPTIONAL_TYPES[name], OPTIONAL_INPUTS[name])
-                for name in sorted(self._plugin_cls.INPUTS)
-            }
+        self._states = FieldReader(TruthState, _STATE_FIELDS)
+        self.create_subscription(
+            TruthState, "rail/truth/state", self._on_state, LOSSLESS_QOS, raw=True
         )
+        sources = {
+            name: (_OPTIONAL_TYPES[name], OPTIONAL_INPUTS[name])
+            for name in sorted(self._plugin_cls.INPUTS)
+        }
         for source, (msg_type, topic) in sources.items():
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
         self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
         self.get_logger().info(
             f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}, "
-            f"reading {sorted(sources)} and the demand"
+            f"reading {sorted({'state', *sources})} and the demand"
         )
+
+    def _on_state(self, data: bytes) -> None:
+        sec, nanosec, *fields = self._states.read(data)
+        frame_id = self._states.message.header.frame_id  # a fitting message shares its strings
+        self._store("state", StateView(Header(Stamp(sec, nanosec), frame_id), *fields))
 
     def _store(self, source: str, msg: Any) -> None:
         self._pending.setdefault(stamp_ns(msg.header.stamp), {})[source] = msg
@@ -116,7 +157,7 @@ class ControllerHost(Node):
                 del self._pending[old]  # an older stamp that never completed is stale by now
             self._answer(entry, demand)
 
-    def _demand_for(self, key: int, state: TruthState) -> BrakeDemand | None:
+    def _demand_for(self, key: int, state: StateView) -> BrakeDemand | None:
         """The demand answering the state stamped key, or None while it is still to come."""
         newest = take_newest(self._demands, key)
         if newest is not None:
@@ -151,35 +192,62 @@ class ControllerHost(Node):
                 active=False,
             )
 
-    def _publish(self, state: TruthState, inp: ControllerInput, out: ControllerOutput) -> None:
+    def _publish(self, state: StateView, inp: ControllerInput, out: ControllerOutput) -> None:
         if self._subscribers:
             wait_for_subscribers(self, self._pub_command, self._subscribers)
             if self._subscribers > 1:  # the status has no plant among its subscribers
                 wait_for_subscribers(self, self._pub_status, self._subscribers - 1)
             self._subscribers = 0
-        command = BrakeCommand()
-        command.header.stamp = state.header.stamp
-        command.header.frame_id = state.header.frame_id
-        command.answers_stamp = state.header.stamp
-        command.answers_step = state.step
-        command.pressure = [float(p) for p in out.pressure]
-        command.mode = [int(m) for m in out.mode]
-        self._pub_command.publish(command)
-        status = AbsStatus()
-        status.header.stamp = state.header.stamp
-        status.answers_stamp = state.header.stamp
-        status.controller = self._plugin_cls.NAME
-        status.slip = [float(s) for s in out.slip]
-        status.mode = [int(m) for m in out.mode]
         assert self._controller is not None
+        sec, nanosec = state.header.stamp
+        pressure = [float(p) for p in out.pressure]
+        mode = [int(m) for m in out.mode]
+        self._command.publish(
+            lambda: _command_message(state, pressure, mode),
+            lambda _: [sec, nanosec, sec, nanosec, state.step, *pressure, *mode],
+            key=state.header.frame_id,
+        )
+        threshold, hysteresis = self._controller.threshold(), self._controller.hysteresis()
+        slip = [float(s) for s in out.slip]
+        active = bool(out.active)
+        self._status.publish(
+            lambda: self._status_message(state, slip, mode, active),
+            lambda _: [sec, nanosec, sec, nanosec, *slip, *mode, threshold, hysteresis, active],
+        )
+
+    def _status_message(
+        self, state: StateView, slip: list[float], mode: list[int], active: bool
+    ) -> AbsStatus:
+        assert self._controller is not None
+        status = AbsStatus()
+        status.header.stamp = _time(state.header.stamp)
+        status.answers_stamp = _time(state.header.stamp)
+        status.controller = self._plugin_cls.NAME
+        status.slip = slip
+        status.mode = mode
         status.threshold = self._controller.threshold()
         status.hysteresis = self._controller.hysteresis()
-        status.active = bool(out.active)
-        self._pub_status.publish(status)
+        status.active = active
+        return status
+
+
+def _command_message(state: StateView, pressure: list[float], mode: list[int]) -> BrakeCommand:
+    command = BrakeCommand()
+    command.header.stamp = _time(state.header.stamp)
+    command.header.frame_id = state.header.frame_id
+    command.answers_stamp = _time(state.header.stamp)
+    command.answers_step = state.step
+    command.pressure = pressure
+    command.mode = mode
+    return command
+
+
+def _time(stamp: Stamp) -> Time:
+    return Time(sec=stamp.sec, nanosec=stamp.nanosec)
 
 
 def controller_input(
-    state: TruthState,
+    state: TruthState | StateView,
     demand: BrakeDemand,
     status: BrakeStatus | None,
     sensors: AxleSpeed | None,

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import faulthandler
 import signal
+import struct
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from typing import Any
 
@@ -22,6 +23,9 @@ from rclpy.signals import (
     SignalHandlerOptions,
     uninstall_signal_handlers,
 )
+
+from rail_abs_controller.cdr import FixedLayout
+from rail_abs_controller.errors import CdrLayoutError
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -188,16 +192,54 @@ def wait_for_subscribers(node: Node, publisher: Any, count: int, timeout: float 
     return True
 
 
+class PackedPublisher:
+    """Publishes one topic as packed CDR bytes (rail_abs_controller.cdr), the message unbuilt.
+
+    The first message is built and published the usual way, and its fixed layout is derived from
+    it and checked. Later ones are packed from their slot values. Where the type has no fixed
+    layout, or the values no longer fit it (another length), a message is built instead."""
+
+    def __init__(self, node: Node, publisher: Any) -> None:
+        self._node = node
+        self.publisher = publisher
+        self._layout: FixedLayout | None = None
+        self._key: Hashable = None
+        self._fixed = True  # until the type proves to have no fixed layout
+
+    def publish(
+        self,
+        build: Callable[[], Any],
+        values: Callable[[FixedLayout], Sequence[Any]],
+        key: Hashable = None,
+    ) -> None:
+        """Publish values(layout) packed, or the message build() gives. key: what the strings of
+        the message depend on (a frame id); another key derives the layout anew."""
+        if self._layout is not None and key == self._key:
+            with suppress(CdrLayoutError, struct.error):  # struct.error: a value of a wrong type
+                self.publisher.publish(self._layout.encode(values(self._layout)))
+                return
+        msg = build()
+        if self._fixed:
+            try:
+                self._layout, self._key = FixedLayout.of(msg), key
+            except CdrLayoutError as exc:
+                self._fixed = False
+                self._node.get_logger().info(f"{self.publisher.topic_name}: as messages ({exc})")
+        self.publisher.publish(msg)
+
+
 class MessageLoop:
     """A lean wait on a node's subscriptions that drains every ready queue in one pass.
 
     rclpy's executors rebuild a wait set over every entity of the node (parameter services
     included) and run one callback per wait. At hundreds of messages per simulated second that
-    overhead dominates a lock-step run. This loop waits on the subscriptions and the SIGINT guard
-    only, takes every queued message of each ready subscription, and calls its callback in
-    arrival order per subscription. The node's services and timers are still served by
-    `executor.spin_once(0)` every `service_period` seconds, so `ros2 param` keeps working.
-    Uses the wait-set API that rclpy's own `wait_for_message` uses.
+    overhead dominates a lock-step run. This loop first takes what is already queued, and waits
+    only when nothing is: on the subscriptions and the SIGINT guard (a SIGINT or SIGTERM also
+    shuts the context down, which every call checks first). It takes every queued message of
+    each ready subscription, and calls its callback in arrival order per subscription. The
+    node's services and timers are still served by `executor.spin_once(0)` every
+    `service_period` seconds, so `ros2 param` keeps working. Uses the wait-set API that rclpy's
+    own `wait_for_message` uses.
     """
 
     def __init__(
@@ -211,6 +253,11 @@ class MessageLoop:
         self._service_period = service_period
         self._next_service = 0.0
 
+    def refresh(self) -> None:
+        """Wait on the node's subscriptions as they are now (call after destroying one; never
+        from a callback, whose subscription the loop is still taking from)."""
+        self._subs = list(self._node.subscriptions)
+
     def spin_once(self, timeout_sec: float) -> int:
         """Wait up to timeout_sec for messages; dispatch all that are queued; return the count."""
         if not self._node.context.ok():
@@ -219,6 +266,8 @@ class MessageLoop:
         if now >= self._next_service:
             self._executor.spin_once(timeout_sec=0.0)
             self._next_service = now + self._service_period
+        if taken := self._take(self._subs):
+            return taken  # queued already: a take is far cheaper than a wait
         wait_set = self._wait_set
         wait_set.clear_entities()
         for sub in self._subs:
@@ -228,10 +277,13 @@ class MessageLoop:
         if self._sigint.handle.pointer in wait_set.get_ready_entities("guard_condition"):
             raise ExternalShutdownException
         ready = wait_set.get_ready_entities("subscription")
+        return self._take([sub for sub in self._subs if sub.handle.pointer in ready])
+
+    @staticmethod
+    def _take(subs: Sequence[Any]) -> int:
+        """Take and dispatch every queued message of subs, in order per subscription."""
         taken = 0
-        for sub in self._subs:
-            if sub.handle.pointer not in ready:
-                continue
+        for sub in subs:
             while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
                 sub.callback(info[0])
                 taken += 1

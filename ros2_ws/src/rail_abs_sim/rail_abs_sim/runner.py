@@ -31,7 +31,11 @@ from pathlib import Path
 from typing import IO, Any
 
 import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+from ament_index_python.packages import (
+    PackageNotFoundError,
+    get_package_prefix,
+    get_package_share_directory,
+)
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.errors import ControllerError
@@ -47,6 +51,7 @@ EXIT_CONTROLLER_DIED = 3
 EXIT_DIVERGED = 4
 EXIT_INTERRUPTED = 130
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
+DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit (s)
 SOURCES = ("plant", "player")  # the nodes a run's messages start from
 PROGRESS_PREFIX = "progress:"
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
@@ -176,10 +181,22 @@ class Graph:
             time.sleep(poll)
 
     def stop(self, names: Sequence[str] | None = None) -> dict[str, int]:
-        chosen = [n for n in self.nodes if names is None or n.name in names]
+        """Interrupt the chosen nodes (in the order given) one at a time, each once the one
+        before has exited and its departure has reached the rest.
+
+        Nodes interrupted together destroy their DDS participants while each still takes in
+        the others' departure, and Fast DDS 2.14 with rmw_fastrtps then deadlocked here a few times
+        in some hundreds of node exits: rmw's destroy_participant waits in set_listener for a
+        discovery callback that waits for a lock (seen with gdb; the node then needed SIGKILL)."""
+        chosen = [self.node(n) for n in names] if names is not None else list(self.nodes)
+        codes = {}
         for node in chosen:
+            running = node.returncode is None
             node.interrupt()
-        return {node.name: node.wait(STOP_TIMEOUT) for node in chosen}
+            codes[node.name] = node.wait(STOP_TIMEOUT)
+            if running:
+                time.sleep(DEPARTURE_TIME)
+        return codes
 
     def stop_in_order(self) -> dict[str, int]:
         """Stop a run cut short: the source (plant or player) first, so that nothing new is
@@ -188,10 +205,7 @@ class Graph:
         names = [n.name for n in self.nodes if n.process is not None]
         sources = [n for n in names if n in SOURCES]
         answering = [n for n in names if n not in SOURCES and n != "recorder"]
-        codes: dict[str, int] = {}
-        for group in (sources, answering, [n for n in names if n == "recorder"]):
-            codes.update(self.stop(group))
-        return codes
+        return self.stop([*sources, *answering, *(n for n in names if n == "recorder")])
 
 
 def node_processes(
@@ -307,11 +321,22 @@ def check_controller(scenario: Scenario) -> None:
         raise ControllerError(msg) from exc
 
 
+DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
+
+
+def dds_profile() -> str:
+    """The project's Fast DDS profile (config/fastdds.xml in rail_abs_sim's share folder)."""
+    return str(Path(get_package_share_directory("rail_abs_sim")) / "config" / "fastdds.xml")
+
+
 def isolated_env(domain_id: int | None) -> dict[str, str]:
+    """The nodes' environment: their own ROS domain on this host, and the project's Fast DDS
+    profile unless one is set already."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else 1 + os.getpid() % 100)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault(DDS_PROFILE_ENV, dds_profile())
     return env
 
 
@@ -446,7 +471,7 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario) -> int:
         return EXIT_NODE_FAILED
 
     recorder_rc = graph.node("recorder").wait(STOP_TIMEOUT)  # it has ended: the bag is done
-    others = graph.stop([n.name for n in graph.nodes if n.name != "recorder"])
+    others = {n: rc for n, rc in graph.stop_in_order().items() if n != "recorder"}
     codes = {"recorder": recorder_rc, **others}
     print("", file=sys.stderr)
     if recorder_rc != 0 or any(rc != 0 for name, rc in others.items() if name not in graph.dead):
@@ -547,7 +572,7 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         graph.start()
         graph.run_until_recorded()
         codes = {"recorder": graph.node("recorder").wait(STOP_TIMEOUT)}
-        codes.update(graph.stop(["controller", "player"]))
+        codes.update(graph.stop(["player", "controller"]))
     if graph.interrupted:
         print(f"replay_bag: interrupted by signal {graph.interrupted}", file=sys.stderr)
         return EXIT_INTERRUPTED

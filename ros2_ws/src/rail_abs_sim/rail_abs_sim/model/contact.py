@@ -117,12 +117,25 @@ def peak_adhesion(
     """
     if normal <= 0.0:
         return 0.0
+    mu0, A, B, kA, kS = cond.mu0, cond.A, cond.B, cond.kA, cond.kS
+    polach = law == "polach"
 
     def coefficient(log_gx: float) -> float:
+        # saturation_factor(law, |F_lin|, cond.mu(gx V) N, kA, kS) q F_lin / N, inlined: this
+        # search runs twice per wheelset and step in the plant node's critical path
         gx = 10.0**log_gx
         fx_lin = f11 * gx
-        mu = cond.mu(gx * V)
-        q = saturation_factor(law, math.hypot(fx_lin, fy_lin), mu * normal, cond.kA, cond.kS)
+        mu_n = mu0 * ((1.0 - A) * math.exp(-B * (gx * V)) + A) * normal
+        f_lin = math.hypot(fx_lin, fy_lin)
+        if polach:
+            eps = _HALF_PI * 0.5 * f_lin / mu_n
+            if eps < 1e-9:
+                q = 0.5 * (kA + kS)
+            else:
+                ka_eps = kA * eps
+                q = (ka_eps / (1.0 + ka_eps * ka_eps) + math.atan(kS * eps)) / (2.0 * eps)
+        else:
+            q = saturation_factor(law, f_lin, mu_n, kA, kS)
         return q * fx_lin / normal
 
     lo, hi = -5.0, 0.0

@@ -17,8 +17,9 @@ import math
 import sys
 import time
 from array import array
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
+from functools import partial
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -29,6 +30,7 @@ from rail_abs_controller.api import OPTIONAL_INPUTS
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     MessageLoop,
+    PackedPublisher,
     declare_bool,
     declare_float,
     declare_str,
@@ -167,6 +169,11 @@ class PlantNode(Node):
         self._sent_wall: dict[int, float] = {}
         self._latency: dict[int, float] = {}
         self._names = {t: self.resolve_topic_name(t) for t in topics.PLANT_TOPICS}
+        self._packed = {
+            topic: PackedPublisher(self, self._pubs[topic])
+            for topic in (topics.TRUTH, topics.SENSORS, topics.BRAKE_STATUS, topics.CLOCK,
+                          topics.TIMING)
+        }  # fmt: skip
 
     # ---------------------------------------------------------------- callbacks store
 
@@ -191,36 +198,46 @@ class PlantNode(Node):
         self._pubs[topic].publish(msg)
         self._published[topic] += 1
 
+    def _publish_packed(self, topic: str, t_ns: int, source: Any, build: Callable[[], Any]) -> None:
+        """Publish an output packed from source's attributes (PackedPublisher)."""
+        sec, nanosec = divmod(t_ns, 1_000_000_000)
+        self._packed[topic].publish(build, lambda layout: layout.values_from(source, sec, nanosec))
+        self._published[topic] += 1
+
     def publish_outputs(self, out: PlantOutput, demand_pressure: float) -> None:
         """Step k's messages. The truth state goes first: the driver answers it at once, while
         the plant publishes the rest, which the controller joins with it by stamp."""
-        stamp = _stamp(out.k * self.dt_ns)
+        t_ns = out.k * self.dt_ns
+        stamp = _stamp(t_ns)
         self._sent_wall[out.k] = time.monotonic()
-        self._publish(topics.TRUTH, truth_message(out, stamp))
-        self._publish(topics.SENSORS, sensors_message(out, stamp))
-        self._publish(topics.BRAKE_STATUS, self._brake_message(out, stamp, demand_pressure))
-        clock = Clock()
-        clock.clock = stamp
-        self._publish(topics.CLOCK, clock)
+        self._publish_packed(topics.TRUTH, t_ns, out.truth, lambda: truth_message(out, stamp))
+        self._publish_packed(topics.SENSORS, t_ns, out.sensors, lambda: sensors_message(out, stamp))
+        self._publish_brake(out, t_ns, demand_pressure)
+        self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=stamp))
 
-    def _brake_message(self, out: PlantOutput, stamp: Any, demand_pressure: float) -> BrakeStatus:
-        msg = BrakeStatus()
-        msg.header.stamp = stamp
-        msg.header.frame_id = "track"
-        msg.demand_pressure = float(demand_pressure)
-        msg.pressure = array("d", out.brake.pressure)
-        msg.pressure_command = array("d", out.brake.pressure_command)
-        msg.torque = array("d", out.brake.torque)
+    def _publish_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> None:
+        """The brake status; packed unless it carries supervision events (a sequence of
+        messages, which has no fixed layout)."""
         valve = self._valve
         n = self.model.n_axles
-        msg.vent_time = array("d", valve.vent_time if valve else (0.0,) * n)
-        msg.supervision = array("B", valve.supervision if valve else (0,) * n)
-        msg.events = [event_message(e) for e in valve.events] if valve else []
         counters = self.supervisor.counters
-        msg.commands_rejected = counters.rejected
-        msg.commands_clamped = counters.clamped
-        msg.commands_stale = counters.stale_steps
-        return msg
+        fields = _BrakeFields(
+            demand_pressure=float(demand_pressure),
+            pressure=out.brake.pressure,
+            pressure_command=out.brake.pressure_command,
+            torque=out.brake.torque,
+            vent_time=valve.vent_time if valve else (0.0,) * n,
+            supervision=valve.supervision if valve else (0,) * n,
+            events=valve.events if valve else (),
+            commands_rejected=counters.rejected,
+            commands_clamped=counters.clamped,
+            commands_stale=counters.stale_steps,
+        )
+        if fields.events:
+            self._publish(topics.BRAKE_STATUS, fields.message(_stamp(t_ns)))
+        else:
+            build = partial(fields.message, _stamp(t_ns))
+            self._publish_packed(topics.BRAKE_STATUS, t_ns, fields, build)
 
     def publish_status(self, step: int, phase: int, end_reason: int, detail: str) -> None:
         msg = SimStatus()
@@ -235,13 +252,10 @@ class PlantNode(Node):
         self._pubs[topics.SIM_STATUS].publish(msg)
 
     def publish_timing(self, step: int, missed: bool) -> None:
-        msg = ControlTiming()
-        msg.header.stamp = _stamp(step * self.dt_ns)
-        msg.step = step
-        msg.latency = float(self._latency.pop(step, math.nan))
+        timing = _Timing(step, float(self._latency.pop(step, math.nan)), missed)
         self._sent_wall.pop(step, None)  # unanswered steps leave nothing behind
-        msg.deadline_miss = missed
-        self._publish(topics.TIMING, msg)
+        t_ns = step * self.dt_ns
+        self._publish_packed(topics.TIMING, t_ns, timing, lambda: timing.message(_stamp(t_ns)))
 
     # ---------------------------------------------------------------- the step loop
 
@@ -339,10 +353,12 @@ class PlantNode(Node):
         deadline = time.monotonic() + self.params.answer_timeout
         missed_before = self._missed
         while not self._answered(out, wait_for_command=not self._missed):
-            if self._peer_gone(out) or time.monotonic() >= deadline:
+            if time.monotonic() >= deadline:
                 loop.spin_once(timeout_sec=0.0)
                 break
-            loop.spin_once(timeout_sec=0.01)
+            # a graph query costs more than a step's compute: ask only after a quiet wait
+            if not loop.spin_once(timeout_sec=0.01) and self._peer_gone(out):
+                break
         if self.params.expect_controller:
             self._missed = step not in self._commands
             if self._missed != missed_before:
@@ -415,6 +431,52 @@ class PlantNode(Node):
         self.get_logger().error(detail)
         self.publish_status(self.model.k, SimStatus.PHASE_FINISHED, SimStatus.END_FAULT, detail)
         self.exit_code = 1
+
+
+@dataclass(frozen=True)
+class _Timing:
+    """ControlTiming's fields after its header."""
+
+    step: int  # step index k (-)
+    latency: float  # wall time from publishing state k to its command (s); NaN if none came
+    deadline_miss: bool  # no command answering k came before step k + 1
+
+    def message(self, stamp: Any) -> ControlTiming:
+        msg = ControlTiming(step=self.step, latency=self.latency, deadline_miss=self.deadline_miss)
+        msg.header.stamp = stamp
+        return msg
+
+
+@dataclass(frozen=True)
+class _BrakeFields:
+    """BrakeStatus's fields after its header."""
+
+    demand_pressure: float  # (Pa)
+    pressure: tuple[float, ...]  # (Pa)
+    pressure_command: tuple[float, ...]  # (Pa)
+    torque: tuple[float, ...]  # (N m)
+    vent_time: tuple[float, ...]  # (s)
+    supervision: tuple[int, ...]  # BrakeStatus.SUPERVISION_* (-)
+    events: tuple[Any, ...]  # supervision events of this period
+    commands_rejected: int  # (-)
+    commands_clamped: int  # (-)
+    commands_stale: int  # (-)
+
+    def message(self, stamp: Any) -> BrakeStatus:
+        msg = BrakeStatus()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "track"
+        msg.demand_pressure = self.demand_pressure
+        msg.pressure = array("d", self.pressure)
+        msg.pressure_command = array("d", self.pressure_command)
+        msg.torque = array("d", self.torque)
+        msg.vent_time = array("d", self.vent_time)
+        msg.supervision = array("B", self.supervision)
+        msg.events = [event_message(e) for e in self.events]
+        msg.commands_rejected = self.commands_rejected
+        msg.commands_clamped = self.commands_clamped
+        msg.commands_stale = self.commands_stale
+        return msg
 
 
 def truth_message(out: PlantOutput, stamp: Any) -> TruthState:

@@ -23,6 +23,7 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
+from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     MessageLoop,
@@ -95,6 +96,8 @@ class Recorder(Node):
         self._missed: set[int] = set()
         self._recorded: set[int] = set()
         self._final_wall = 0.0
+        self._timing = FieldReader(ControlTiming, ("step", "deadline_miss"))
+        self._command = FieldReader(BrakeCommand, ("answers_step",))
         self._last_message_wall = 0.0
         namespace = self.get_namespace()
         self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
@@ -122,10 +125,10 @@ class Recorder(Node):
             if topic == topics.SIM_STATUS:
                 self._on_status(data)
             elif topic == topics.TIMING:
-                timing = deserialize_message(data, ControlTiming)
-                (self._missed if timing.deadline_miss else self._received).add(timing.step)
+                step, deadline_miss = self._timing.read(data)
+                (self._missed if deadline_miss else self._received).add(step)
             elif topic == topics.COMMAND:
-                self._recorded.add(deserialize_message(data, BrakeCommand).answers_step)
+                self._recorded.add(self._command.read(data)[0])
 
         return write
 
