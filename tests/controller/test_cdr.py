@@ -155,6 +155,21 @@ def test_wrong_value_counts_are_refused():
         layout.values_from(BrakeCommand(pressure=[1.0, 2.0], mode=[0]), 0, 0)
 
 
+def test_field_reader_takes_received_bytes_with_their_padding_fast():
+    """DDS hands a raw subscription the payload padded to a multiple of 4 bytes (a 37-byte
+    ControlTiming arrives as 40); that padding must not send every message the slow way."""
+    reader = FieldReader(ControlTiming, ("step",))
+    for step in range(5):
+        data = serialize_message(ControlTiming(step=step, deadline_miss=True))
+        assert len(data) % 4 == 1
+        assert reader.read(data + bytes(3)) == (step,)
+    assert reader.deserialised == 1, "only the first message is deserialised"
+    assert (
+        FixedLayout.of(ControlTiming()).decode(serialize_message(ControlTiming()) + bytes(4))
+        is None
+    )
+
+
 def test_field_reader_reads_fast_and_falls_back_on_another_layout():
     reader = FieldReader(ControlTiming, ("step", "latency", "deadline_miss", "header.stamp.sec"))
     first = ControlTiming(step=1, latency=0.5, deadline_miss=False)
@@ -166,6 +181,7 @@ def test_field_reader_reads_fast_and_falls_back_on_another_layout():
     moved.header.frame_id = "somewhere"  # another layout: deserialised, then the new layout
     assert reader.read(serialize_message(moved)) == (3, 0.0, False, 0)
     assert reader.message.header.frame_id == "somewhere"
+    assert reader.deserialised == 2
     reads = FieldReader(BrakeCommand, ("pressure", "mode"))
     for n in (1, 3, 3):
         cmd = BrakeCommand(pressure=[float(i) for i in range(n)], mode=[2] * n)

@@ -196,8 +196,9 @@ class FixedLayout:
         return ENCAPSULATION + self._struct.pack(*args) + self._padding
 
     def decode(self, data: bytes) -> tuple[Any, ...] | None:
-        """The slot values of message bytes, or None if the bytes have another layout."""
-        if len(data) != self.size or data[:4] != ENCAPSULATION:
+        """The slot values of message bytes, or None if the bytes have another layout. Bytes
+        received from DDS may end in up to 3 more, the padding to a multiple of 4."""
+        if not self.size <= len(data) <= self.size + 3 or data[:4] != ENCAPSULATION:
             return None
         args = self._struct.unpack_from(data, 4)
         for position, value in self._constants:
@@ -217,6 +218,7 @@ class FieldReader:
         self._layout: FixedLayout | None = None
         self._where: tuple[int | slice, ...] = ()
         self.message: Any = None  # the last message deserialised: its strings hold for the rest
+        self.deserialised = 0  # messages that did not fit the layout (the first included)
 
     def read(self, data: bytes) -> tuple[Any, ...]:
         """The named fields (dotted for nested ones) of one message, in the order given,
@@ -224,6 +226,7 @@ class FieldReader:
         if self._layout is not None and (values := self._layout.decode(data)) is not None:
             return tuple(values[i] for i in self._where)
         self.message = msg = deserialize_message(data, self._type)
+        self.deserialised += 1
         try:
             self._layout = FixedLayout.of(msg)
             self._where = tuple(self._layout.index(name) for name in self._names)
