@@ -6,6 +6,9 @@ carries stamp t_k), and with the driver's demand that answers that state: one st
 earlier one whose horizons cover it (BrakeDemand.msg). It then builds a `ControllerInput`, calls
 the plugin's `step`, and publishes `rail/brake/command` with the answered stamp and
 `rail/abs/status`. A plugin that raises falls back to the driver's demand.
+
+The truth state is read straight from its CDR bytes (`StateView`, through
+`rail_abs_controller.cdr.FieldReader`), and the answers are packed the same way.
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ and uses the latest command, measuring latency and deadline misses (rail/sim/tim
 
 The run ends when the vehicle is at rest, or at the scenario's time or distance limit. The final
 state is answered like every other, then rail/sim/status reports the end and the published counts.
+
+Each topic's first message is built as a message; later ones are packed straight from the
+model's output through the layout that message gave (rail_abs_controller.ros.PackedPublisher).
 """
 
 from __future__ import annotations
