@@ -214,24 +214,11 @@ class ControllerHost(Node):
         slip = [float(s) for s in out.slip]
         active = bool(out.active)
         self._status.publish(
-            lambda: self._status_message(state, slip, mode, active),
+            lambda: _status_message(
+                self._plugin_cls.NAME, state, slip, mode, (threshold, hysteresis), active
+            ),
             lambda _: [sec, nanosec, sec, nanosec, *slip, *mode, threshold, hysteresis, active],
         )
-
-    def _status_message(
-        self, state: StateView, slip: list[float], mode: list[int], active: bool
-    ) -> AbsStatus:
-        assert self._controller is not None
-        status = AbsStatus()
-        status.header.stamp = _time(state.header.stamp)
-        status.answers_stamp = _time(state.header.stamp)
-        status.controller = self._plugin_cls.NAME
-        status.slip = slip
-        status.mode = mode
-        status.threshold = self._controller.threshold()
-        status.hysteresis = self._controller.hysteresis()
-        status.active = active
-        return status
 
 
 def _command_message(state: StateView, pressure: list[float], mode: list[int]) -> BrakeCommand:
@@ -243,6 +230,25 @@ def _command_message(state: StateView, pressure: list[float], mode: list[int]) -
     command.pressure = pressure
     command.mode = mode
     return command
+
+
+def _status_message(
+    controller: str,
+    state: StateView,
+    slip: list[float],
+    mode: list[int],
+    band: tuple[float, float],
+    active: bool,
+) -> AbsStatus:
+    status = AbsStatus()
+    status.header.stamp = _time(state.header.stamp)
+    status.answers_stamp = _time(state.header.stamp)
+    status.controller = controller
+    status.slip = slip
+    status.mode = mode
+    status.threshold, status.hysteresis = band
+    status.active = active
+    return status
 
 
 def _time(stamp: Stamp) -> Time:

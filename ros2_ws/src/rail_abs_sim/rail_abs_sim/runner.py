@@ -53,6 +53,7 @@ EXIT_INTERRUPTED = 130
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
 DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit (s)
 SOURCES = ("plant", "player")  # the nodes a run's messages start from
+DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 PROGRESS_PREFIX = "progress:"
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -319,9 +320,6 @@ def check_controller(scenario: Scenario) -> None:
     except ControllerError as exc:
         msg = f"scenario field controller: {exc}"
         raise ControllerError(msg) from exc
-
-
-DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 
 
 def dds_profile() -> str:

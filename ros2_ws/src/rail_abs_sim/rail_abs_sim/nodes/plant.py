@@ -22,7 +22,6 @@ import time
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from functools import partial
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -210,13 +209,16 @@ class PlantNode(Node):
     def publish_outputs(self, out: PlantOutput, demand_pressure: float) -> None:
         """Step k's messages. The truth state goes first: the driver answers it at once, while
         the plant publishes the rest, which the controller joins with it by stamp."""
-        t_ns = out.k * self.dt_ns
-        stamp = _stamp(t_ns)
+        t_ns = out.k * self.dt_ns  # messages, and their stamps, are built only when not packed
         self._sent_wall[out.k] = time.monotonic()
-        self._publish_packed(topics.TRUTH, t_ns, out.truth, lambda: truth_message(out, stamp))
-        self._publish_packed(topics.SENSORS, t_ns, out.sensors, lambda: sensors_message(out, stamp))
+        self._publish_packed(
+            topics.TRUTH, t_ns, out.truth, lambda: truth_message(out, _stamp(t_ns))
+        )
+        self._publish_packed(
+            topics.SENSORS, t_ns, out.sensors, lambda: sensors_message(out, _stamp(t_ns))
+        )
         self._publish_brake(out, t_ns, demand_pressure)
-        self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=stamp))
+        self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=_stamp(t_ns)))
 
     def _publish_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> None:
         """The brake status; packed unless it carries supervision events (a sequence of
@@ -239,8 +241,9 @@ class PlantNode(Node):
         if fields.events:
             self._publish(topics.BRAKE_STATUS, fields.message(_stamp(t_ns)))
         else:
-            build = partial(fields.message, _stamp(t_ns))
-            self._publish_packed(topics.BRAKE_STATUS, t_ns, fields, build)
+            self._publish_packed(
+                topics.BRAKE_STATUS, t_ns, fields, lambda: fields.message(_stamp(t_ns))
+            )
 
     def publish_status(self, step: int, phase: int, end_reason: int, detail: str) -> None:
         msg = SimStatus()
