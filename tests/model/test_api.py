@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rail_abs_controller.api import Controller, ControllerInput, ControllerOutput, ParamSpec
-from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.errors import InputError, ScenarioError, StateError
 from rail_abs_sim.model.params import load_params, preset
 from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
@@ -234,3 +234,66 @@ def test_params_from_yaml_and_lrv_preset(tmp_path):
     assert params.name == "lrv" and params.pad_mu == 0.4 and params.n_axles == 2
     assert 9000.0 < params.axle_mass < 11000.0  # about 10 t per axle
     assert preset("lrv").f11 == pytest.approx(4 * preset("paper").f11)
+
+
+def _vent_above(out, threshold: float, demand: float) -> tuple[float, ...]:
+    """A bang-bang-like command from the outputs, so that each command depends on the state."""
+    slips = zip(out.truth.creepage_resultant_left, out.truth.creepage_resultant_right, strict=True)
+    return tuple(0.0 if max(left, right) > threshold else demand for left, right in slips)
+
+
+@pytest.mark.parametrize(
+    ("dt", "overrides"),
+    [
+        (0.01, {}),  # the paper's dead time of 0.02 s: two periods
+        (0.02, {}),  # one period
+        (0.005, {"solid_axle": False, "n_axles": 2}),
+    ],
+    ids=["two-periods", "one-period", "two-axles-independent-wheels"],
+)
+def test_advance_ahead_gives_the_same_outputs_to_the_bit(dt, overrides):
+    scenario = make_scenario(
+        control={"dt": dt, "max_substep": 0.001},
+        adhesion={"condition": "paper"},
+        overrides=overrides,
+    )
+    stepped, ahead = Plant.from_scenario(scenario), Plant.from_scenario(scenario)
+    assert ahead.lookahead
+    out = stepped.observe()
+    assert repr(ahead.observe()) == repr(out)
+    vented, after_stop = False, 5
+    for _ in range(round(40.0 / dt)):  # to rest, and a few steps on
+        after_stop -= out.stopped
+        if after_stop < 0:
+            break
+        command = _vent_above(out, 0.05, scenario.p_emergency)
+        vented = vented or 0.0 in command
+        ahead.advance_ahead()
+        truth_ahead = ahead.truth()
+        out = stepped.step(command)
+        assert repr(truth_ahead) == repr(out.truth)
+        assert repr(ahead.step(command)) == repr(out)  # the command only queues now
+    assert vented and out.stopped
+
+
+def test_lookahead_needs_a_dead_time_of_one_period():
+    plant = Plant.from_scenario(make_scenario(control={"dt": 0.01, "max_substep": 0.001},
+                                              overrides={"dead_time": 0.0}))  # fmt: skip
+    assert not plant.lookahead
+    with pytest.raises(StateError, match=r"dead time 0\.0 s is under one period \(0\.01 s\)"):
+        plant.advance_ahead()
+    assert plant.k == 0  # refused before anything moved
+
+
+def test_observe_waits_for_the_command_after_advance_ahead():
+    plant = Plant.from_scenario(make_scenario(control={"dt": 0.01, "max_substep": 0.001}))
+    plant.advance_ahead()
+    assert plant.k == 1 and plant.truth().step == 1
+    with pytest.raises(StateError, match="give its command by advance"):
+        plant.observe()
+    with pytest.raises(StateError, match="twice"):
+        plant.advance_ahead()
+    with pytest.raises(InputError):
+        plant.advance((math.nan,))  # still checked, and still owed
+    plant.advance((2.0e5,))
+    assert plant.k == 1 and plant.observe().brake.pressure_command == (2.0e5,)

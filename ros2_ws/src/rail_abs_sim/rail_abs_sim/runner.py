@@ -2,8 +2,8 @@
 
     run_scenario SCENARIO.yaml [--out RUN_DIR] [--mode lockstep|realtime] [--domain-id N]
 
-The runner validates the scenario before starting anything, starts the recorder, the controller
-(unless the scenario has none), the driver and the plant, shows progress, and stops everything
+The runner validates the scenario before starting anything, starts the controller (unless the
+scenario has none), the driver, the plant and the recorder, shows progress, and stops everything
 when the plant reports the end. It then verifies the bag and writes the run folder:
 `bag/` (rosbag2/MCAP), `summary.md`, `summary.json`, `speed_slip.png` (Figure-6-style),
 `brake.png`, and `logs/` with every node's output. If a node dies, the runner names it, stops
@@ -221,19 +221,7 @@ def node_processes(
     params_dir = run_dir / "params"
     params_dir.mkdir(parents=True)
     has_controller = scenario.controller is not None
-    specs: list[tuple[str, str, str, dict[str, Any], bool]] = [
-        (
-            "recorder",
-            "rail_abs_sim",
-            "recorder",
-            {
-                "bag": str(run_dir / "bag"),
-                "lockstep": mode == "lockstep" and has_controller,
-                "nice": 10,
-            },
-            True,
-        ),
-    ]
+    specs: list[tuple[str, str, str, dict[str, Any], bool]] = []
     if has_controller:
         specs.append(
             (
@@ -268,6 +256,21 @@ def node_processes(
                 "expect_recorder": True,
                 "dt": dt,
                 "stay_after_end": True,
+            },
+            True,
+        ),
+        # The recorder starts last, so that each writer tends to match it after the nodes that
+        # answer: Fast DDS sends a sample to its readers in the order they matched, and a send
+        # that wakes a sleeping process costs tens of us here (docs/benchmarks.md). Nothing
+        # depends on it: plant, controller and driver wait for the recorder before publishing.
+        (
+            "recorder",
+            "rail_abs_sim",
+            "recorder",
+            {
+                "bag": str(run_dir / "bag"),
+                "lockstep": mode == "lockstep" and has_controller,
+                "nice": 10,
             },
             True,
         ),
@@ -546,7 +549,6 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     params_dir = args.out / "params"
     params_dir.mkdir(parents=True)
     specs = [
-        ("recorder", "rail_abs_sim", "recorder", {"bag": str(args.out / "bag"), "lockstep": False}),
         (
             "controller",
             "rail_abs_controller",
@@ -559,7 +561,8 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
             "player",
             {"bag": str(args.bag.resolve()), "rate": args.rate, "stay_after_end": True},
         ),
-    ]
+        ("recorder", "rail_abs_sim", "recorder", {"bag": str(args.out / "bag"), "lockstep": False}),
+    ]  # the recorder last, as in node_processes
     try:
         nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
     except RunnerError as exc:

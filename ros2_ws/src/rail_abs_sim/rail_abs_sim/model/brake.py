@@ -46,6 +46,14 @@ class DeadTime:
         self.steps = round(delay / period)
         self._line: deque[tuple[float, ...]] = deque([initial] * self.steps)
 
+    def next_out(self) -> tuple[float, ...]:
+        """The command the next push returns, before that push (a delay of at least one
+        period: the command pushed then reaches the cylinder only in a later period)."""
+        if self.steps == 0:
+            msg = "no dead time: the next command to reach the cylinder is the one not yet pushed"
+            raise ValueError(msg)
+        return self._line[0]
+
     def push(self, command: tuple[float, ...]) -> tuple[float, ...]:
         """Insert this period's command and return the one that reaches the cylinder now."""
         if self.steps == 0:

@@ -33,3 +33,8 @@ class ScenarioError(ModelError, ValueError):
 
 class IntegrationError(ModelError, RuntimeError):
     """The integrator produced a non-finite state or an external solver failed (message kept)."""
+
+
+class StateError(ModelError, RuntimeError):
+    """A Plant method was called in a state that does not allow it (e.g. observe() while the
+    period's valve command is still owed after advance_ahead())."""

@@ -32,7 +32,7 @@ import numpy as np
 from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap
 from rail_abs_sim.model.brake import DeadTime, actuator_step, pressure_rate
 from rail_abs_sim.model.contact import peak_adhesion, polach_factor, she_factor
-from rail_abs_sim.model.errors import InputError, IntegrationError
+from rail_abs_sim.model.errors import InputError, IntegrationError, StateError
 from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
 from rail_abs_sim.model.params import VehicleParams
 from rail_abs_sim.model.scenario import Scenario
@@ -368,6 +368,11 @@ class Plant:
     Plant(params, scenario) or Plant.from_scenario(scenario). `params` overrides the scenario's
     vehicle parameters (e.g. for sweeps). step(valve_command) takes one supervised pressure command
     per axle (Pa), advances exactly scenario.dt and returns the outputs at t_{k+1}.
+
+    Lookahead: the valve's dead time (whole periods) delays each command by at least one period
+    in most vehicles, so the period after t_k does not depend on the command given at t_k.
+    advance_ahead() then integrates it before that command comes, and advance(command) only
+    queues the command; a lock-step graph computes while the command is in flight.
     """
 
     def __init__(
@@ -406,6 +411,8 @@ class Plant:
         self.omega_l, self.omega_r = [omega0] * n, [omega0] * n
         self._dead = DeadTime(params.dead_time, self.dt, (0.0,) * n)
         self._sensors = SensorModel(scenario.sensors, n)
+        self._ahead = False  # the coming period is integrated, its valve command still owed
+        self._truth: TruthSample | None = None  # truth() of the present step, once built
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -494,14 +501,46 @@ class Plant:
         return self.observe()
 
     def advance(self, valve_command: Sequence[float] | np.ndarray) -> None:
-        """step() without building the output record (the in-process runner's hot path)."""
+        """step() without building the output record (the in-process runner's hot path).
+        After advance_ahead() it only queues the command: its period is integrated already."""
         command = self._check_command(valve_command)
         self.command = list(command)
         delayed = self._dead.push(command)
+        if self._ahead:
+            self._ahead = False
+            return
+        self._integrate(delayed)
+
+    @property
+    def lookahead(self) -> bool:
+        """True when the valve's dead time is at least one period: the command given at t_k
+        reaches the cylinder after t_{k+1}, so advance_ahead() can integrate to t_{k+1} first."""
+        return self._dead.steps >= 1
+
+    def advance_ahead(self) -> None:
+        """Integrate the coming period before its valve command comes (lookahead only).
+
+        The cylinder follows the command of dead-time periods before, which is queued already,
+        so the state is bit for bit the one advance() gives. advance(command) must follow before
+        observe() (the brake status reports that command); truth() needs none."""
+        if not self.lookahead:
+            msg = (
+                f"advance_ahead: the dead time {self.params.dead_time} s is under one period "
+                f"({self.dt} s), so this period's command reaches the cylinder within it"
+            )
+            raise StateError(msg)
+        if self._ahead:
+            raise StateError("advance_ahead called twice: give the period's command by advance()")
+        self._integrate(self._dead.next_out())
+        self._ahead = True
+
+    def _integrate(self, cylinder_command: tuple[float, ...]) -> None:
+        """One control period of sub-steps with the command reaching the cylinder (Pa)."""
         for _ in range(self.n_sub):
-            self._substep(self.h, delayed)
+            self._substep(self.h, cylinder_command)
         self.k += 1
         self.t = self.k * self.dt
+        self._truth = None
         self._sample = None if self._sensors.ideal else self._take_sample()
 
     def _check_command(self, valve_command: object) -> tuple[float, ...]:
@@ -640,17 +679,36 @@ class Plant:
 
     def observe(self) -> PlantOutput:
         """Outputs at the present t_k."""
+        if self._ahead:
+            msg = "observe: the period was integrated ahead; give its command by advance() first"
+            raise StateError(msg)
         p = self.params
+        _, _, demand_pressure = self.scenario.demand_at(self.t, self.s)
+        brake = BrakeSample(
+            demand_pressure=demand_pressure,
+            pressure=tuple(self.pressure),
+            pressure_command=tuple(self.command),
+            torque=tuple(pc * p.brake_gain for pc in self.pressure),
+        )
+        return PlantOutput(self.t, self.k, self.stopped, self.truth(), brake, self.sensor_sample)
+
+    def truth(self) -> TruthSample:
+        """Ground truth at the present t_k, built once per step. It does not depend on the
+        valve command, so it is ready after advance_ahead()."""
+        if self._truth is None:
+            self._truth = self._build_truth()
+        return self._truth
+
+    def _build_truth(self) -> TruthSample:
         fs = self._forces
         kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
-        _, _, demand_pressure = self.scenario.demand_at(self.t, self.s)
         rest = self.stopped
 
         def col(name: str) -> tuple[float, ...]:
             return tuple(0.0 if rest else float(getattr(f, name)) for f in fs)
 
         gx_l, gx_r, gy = col("gx_l"), col("gx_r"), col("gy")
-        truth = TruthSample(
+        return TruthSample(
             step=self.k,
             s=self.s,
             v=self.V,
@@ -682,13 +740,6 @@ class Plant:
             slip_speed_left=col("w_l"),
             slip_speed_right=col("w_r"),
         )
-        brake = BrakeSample(
-            demand_pressure=demand_pressure,
-            pressure=tuple(self.pressure),
-            pressure_command=tuple(self.command),
-            torque=tuple(pc * p.brake_gain for pc in self.pressure),
-        )
-        return PlantOutput(self.t, self.k, self.stopped, truth, brake, self.sensor_sample)
 
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this

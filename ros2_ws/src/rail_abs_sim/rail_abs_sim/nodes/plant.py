@@ -3,7 +3,10 @@
 Lock-step (default): for step k the plant publishes the truth state, the sensors, the brake status
 and /clock, all stamped t_k. It waits for the controller's command that answers t_k, and for the
 driver's demand where the demand in force does not cover t_k (BrakeDemand.msg). The supervisor
-turns them into valve commands, and the model advances one period to t_{k+1}. Results do not
+turns them into valve commands, and the model advances one period to t_{k+1}. Where the valve's
+dead time is a period or more, that command reaches the cylinder only after t_{k+1}: in lock-step
+the plant then integrates the period while the command is in flight, and queues the command when
+it comes (Plant.lookahead). Results do not
 depend on machine load. Real-time mode paces the steps by the wall clock
 and uses the latest command, measuring latency and deadline misses (rail/sim/timing).
 
@@ -399,6 +402,8 @@ class PlantNode(Node):
                 next_progress += self.params.progress_period or math.inf
             end = self.end_reason(out)
             if self.params.mode == "lockstep":
+                if end is None and self.model.lookahead:
+                    self.compute_ahead()
                 self.wait_for_answer(loop, out)
             else:
                 next_tick += period
@@ -417,6 +422,15 @@ class PlantNode(Node):
             # an exiting process takes its unacknowledged messages along, and a slow recorder
             # would lose them: serve until SIGINT instead (the runner sends it once the bag is done)
             loop.spin_until(lambda: False)
+
+    def compute_ahead(self) -> None:
+        """Lock-step: the next period and its truth state, while step k's command is in flight.
+        With a dead time of a period or more that command reaches the cylinder later
+        (Plant.lookahead), so the results are the same to the bit and the wait is shorter.
+        Real time does not: the latency it measures would then include this compute, since the
+        command is taken only after it."""
+        self.model.advance_ahead()
+        self.model.truth()
 
     def spin_until(self, loop: MessageLoop, tick: float) -> None:
         """Real time: process callbacks until the wall tick."""
