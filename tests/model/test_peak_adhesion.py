@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rail_abs_sim.model.adhesion import CONDITIONS
-from rail_abs_sim.model.contact import peak_adhesion, saturation_factor
+from rail_abs_sim.model.contact import maximise_brent, peak_adhesion, saturation_factor
 
 N = 6131.25  # half the paper's axle load (N)
 F11 = 7.44e6  # (N)
@@ -38,7 +38,7 @@ def test_polach_at_constant_friction_tends_to_mu():
 
 @pytest.mark.parametrize("name", ["dry", "wet", "paper", "low"])
 @pytest.mark.parametrize("V", [0.5, 5.0, 22.2])
-def test_golden_section_finds_the_dense_grid_maximum(name, V):
+def test_search_finds_the_dense_grid_maximum(name, V):
     found = peak_adhesion("polach", CONDITIONS[name], V, N, F11)
     assert found == pytest.approx(brute_force("polach", name, V), rel=1e-4)
 
@@ -55,3 +55,62 @@ def test_available_adhesion_lies_between_sliding_and_static_friction(name):
 
 def test_no_load_no_adhesion():
     assert peak_adhesion("polach", CONDITIONS["wet"], 10.0, 0.0, F11) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("f", "lo", "hi", "x_max", "f_max"),
+    [
+        (lambda x: 1.0 - (x - 0.3) ** 2, -5.0, 0.0, 0.0, 1.0 - 0.09),  # rising to the bound
+        (lambda x: 1.0 - (x + 2.0) ** 2, -5.0, 0.0, -2.0, 1.0),  # a parabola: found at once
+        (lambda x: -abs(x + 1.234), -5.0, 0.0, -1.234, 0.0),  # a kink, no parabola helps
+        (lambda x: np.exp(-((x + 4.9) ** 2) / 0.01), -5.0, 0.0, -4.9, 1.0),  # narrow, at an end
+        (lambda x: x * np.exp(-x), 0.0, 10.0, 1.0, np.exp(-1.0)),
+    ],
+    ids=["bound", "parabola", "kink", "narrow", "x-exp"],
+)
+def test_brent_finds_the_maximum_of_unimodal_functions(f, lo, hi, x_max, f_max):
+    calls: list[float] = []
+
+    def counted(x: float) -> float:
+        calls.append(x)
+        return float(f(x))
+
+    found = maximise_brent(counted, lo, hi, 1e-6)
+    assert found == pytest.approx(f_max, abs=1e-6)
+    assert all(lo <= x <= hi for x in calls)
+    assert min(abs(x - x_max) for x in calls) < 1e-5
+    assert len(calls) < 60
+
+
+@pytest.mark.parametrize("law", ["polach", "she", "linear"])
+@pytest.mark.parametrize("name", ["dry", "wet", "paper", "low", "constant"])
+def test_brent_peak_agrees_with_golden_section(law, name):
+    cond = CONDITIONS[name]
+    for V, fy in ((0.5, 0.0), (12.0, 2.0e4), (30.0, -4.0e4)):
+        golden = _golden_section_peak(law, cond, V, N, F11, fy)
+        assert peak_adhesion(law, cond, V, N, F11, fy) == pytest.approx(golden, rel=1e-9)
+
+
+def _golden_section_peak(law, cond, V, normal, f11, fy_lin):
+    """The search peak_adhesion used before Brent's: 30 golden-section steps, then the bound."""
+
+    def coefficient(log_gx):
+        gx = 10.0**log_gx
+        f_lin = float(np.hypot(f11 * gx, fy_lin))
+        q = saturation_factor(law, f_lin, cond.mu(gx * V) * normal, cond.kA, cond.kS)
+        return q * f11 * gx / normal
+
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = -5.0, 0.0
+    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    fa, fb = coefficient(a), coefficient(b)
+    for _ in range(30):
+        if fa < fb:
+            lo, a, fa = a, b, fb
+            b = lo + ratio * (hi - lo)
+            fb = coefficient(b)
+        else:
+            hi, b, fb = b, a, fa
+            a = hi - ratio * (hi - lo)
+            fa = coefficient(a)
+    return max(fa, fb, coefficient(0.0))

@@ -20,6 +20,7 @@ then projected from the wheelset frame onto the track frame through yaw psi and 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 _HALF_PI = 0.5 * math.pi
@@ -102,7 +103,9 @@ def project_to_track(fx: float, fy: float, psi: float, delta: float) -> tuple[fl
     return fx - psi * fy_h, psi * fx + fy_h
 
 
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+_GOLDEN_STEP = (3.0 - math.sqrt(5.0)) / 2.0  # 0.382: golden-section fraction of an interval
+_SQRT_EPS = math.sqrt(2.2e-16)
+PEAK_XTOL = 1e-5  # tolerance of the peak's position in log10(gx) (decades)
 
 
 def peak_adhesion(
@@ -112,8 +115,8 @@ def peak_adhesion(
 
     The available adhesion, which a perfect wheel slide protection would use: the maximum over
     the longitudinal creepage gx of the saturated, falling-friction force (slip speed gx V),
-    with the linear lateral force fy_lin held. Golden-section search on log10(gx) in [-5, 0],
-    where the curve rises with gx to its peak and falls beyond it (falling friction).
+    with the linear lateral force fy_lin held. Brent's search (maximise_brent) on log10(gx) in
+    [-5, 0], where the curve rises with gx to its peak and falls beyond it (falling friction).
     """
     if normal <= 0.0:
         return 0.0
@@ -138,16 +141,56 @@ def peak_adhesion(
             q = saturation_factor(law, f_lin, mu_n, kA, kS)
         return q * fx_lin / normal
 
-    lo, hi = -5.0, 0.0
-    a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    fa, fb = coefficient(a), coefficient(b)
-    for _ in range(30):  # bracket shrinks to 0.618^30 x 5 = 3e-6 decades
-        if fa < fb:
-            lo, a, fa = a, b, fb
-            b = lo + _GOLDEN * (hi - lo)
-            fb = coefficient(b)
+    return max(maximise_brent(coefficient, -5.0, 0.0, PEAK_XTOL), coefficient(0.0))
+
+
+def maximise_brent(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> float:
+    """The maximum of a unimodal f on [lo, hi]: Brent's method (Algorithms for Minimization
+    without Derivatives, 1973, ch. 5; scipy's fminbound), golden-section steps where a parabola
+    through the best three points does not help. Its position is within about xtol."""
+    a, b = lo, hi
+    x = w = v = a + _GOLDEN_STEP * (b - a)
+    fx = fw = fv = -f(x)  # minimise -f
+    d = e = 0.0
+    while True:
+        m = 0.5 * (a + b)
+        tol1 = _SQRT_EPS * abs(x) + xtol / 3.0
+        tol2 = 2.0 * tol1
+        if abs(x - m) <= tol2 - 0.5 * (b - a):
+            return -fx
+        golden = True
+        if abs(e) > tol1:  # a parabola through x, w and v
+            r = (x - w) * (fx - fv)
+            q = (x - v) * (fx - fw)
+            p = (x - v) * q - (x - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            e_prev, e = e, d
+            if abs(p) < abs(0.5 * q * e_prev) and q * (a - x) < p < q * (b - x):
+                d = p / q
+                u = x + d
+                if u - a < tol2 or b - u < tol2:
+                    d = tol1 if x < m else -tol1
+                golden = False
+        if golden:
+            e = (b - x) if x < m else (a - x)
+            d = _GOLDEN_STEP * e
+        u = x + (d if abs(d) >= tol1 else math.copysign(tol1, d))
+        fu = -f(u)
+        if fu <= fx:
+            if u < x:
+                b = x
+            else:
+                a = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
         else:
-            hi, b, fb = b, a, fa
-            a = hi - _GOLDEN * (hi - lo)
-            fa = coefficient(a)
-    return max(fa, fb, coefficient(0.0))
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v in (x, w):
+                v, fv = u, fu
