@@ -25,13 +25,14 @@ import time
 from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from rail_abs_controller.api import OPTIONAL_INPUTS
+from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     MessageLoop,
@@ -152,7 +153,8 @@ class PlantNode(Node):
         self.supervisor = Supervisor(self.model.n_axles, params.supervision)
         self.dt_ns = round(self.scenario.dt * 1e9)
         self.exit_code = 0
-        self._commands: dict[int, BrakeCommand] = {}
+        self._commands: dict[int, CommandView] = {}
+        self._command_reader = FieldReader(BrakeCommand, _COMMAND_FIELDS)
         self._demands: dict[int, BrakeDemand] = {}
         self._valve: ValveState | None = None
         self._demand: BrakeDemand | None = None  # the demand in force
@@ -169,7 +171,9 @@ class PlantNode(Node):
             topics.SIM_STATUS: self.create_publisher(SimStatus, topics.SIM_STATUS, LOSSLESS_QOS),
             topics.TIMING: self.create_publisher(ControlTiming, topics.TIMING, LOSSLESS_QOS),
         }
-        self.create_subscription(BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS)
+        self.create_subscription(
+            BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS, raw=True
+        )
         self.create_subscription(BrakeDemand, topics.DEMAND, self._on_demand, LOSSLESS_QOS)
         self._sent_wall: dict[int, float] = {}
         self._latency: dict[int, float] = {}
@@ -182,20 +186,22 @@ class PlantNode(Node):
 
     # ---------------------------------------------------------------- callbacks store
 
-    def _step_of(self, stamp: Any) -> int:
-        """The step a stamp belongs to (the topic contract keys answers by stamp)."""
-        return round(stamp_ns(stamp) / self.dt_ns)
+    def _step_at(self, t_ns: int) -> int:
+        """The step a stamp belongs to (the topic contract keys answers by stamp), from ns."""
+        return round(t_ns / self.dt_ns)
 
-    def _on_command(self, msg: BrakeCommand) -> None:
-        step = self._step_of(msg.answers_stamp)
-        self._commands[step] = msg
+    def _on_command(self, data: bytes) -> None:
+        sec, nanosec, pressure = self._command_reader.read(data)
+        command = CommandView(sec * 1_000_000_000 + nanosec, pressure)
+        step = self._step_at(command.answers_ns)
+        self._commands[step] = command
         self._missed = False  # the controller is alive: wait for it again
         sent = self._sent_wall.pop(step, None)
         if sent is not None:
             self._latency[step] = time.monotonic() - sent
 
     def _on_demand(self, msg: BrakeDemand) -> None:
-        self._demands[self._step_of(msg.header.stamp)] = msg
+        self._demands[self._step_at(stamp_ns(msg.header.stamp))] = msg
 
     # ---------------------------------------------------------------- publishing
 
@@ -287,7 +293,7 @@ class PlantNode(Node):
             return (demand_pressure,) * self.model.n_axles
         command = take_newest(self._commands, step)
         if command is not None:
-            answers_t = stamp_ns(command.answers_stamp) * 1e-9
+            answers_t = command.answers_ns * 1e-9
             self.supervisor.accept(command.pressure, answers_t, demand_pressure)
         self._valve = self.supervisor.valve(t, demand_pressure)
         for event in self._valve.events:  # one per burst or transition, so logged once
@@ -451,6 +457,18 @@ class PlantNode(Node):
         self.get_logger().error(detail)
         self.publish_status(self.model.k, SimStatus.PHASE_FINISHED, SimStatus.END_FAULT, detail)
         self.exit_code = 1
+
+
+class CommandView(NamedTuple):
+    """The BrakeCommand fields the plant reads, straight from the message's CDR bytes
+    (rail_abs_controller.cdr.FieldReader: a deserialisation cost more than the step's compute
+    after the command)."""
+
+    answers_ns: int  # stamp of the state it answers (ns)
+    pressure: tuple[float, ...]  # valve command per axle (Pa)
+
+
+_COMMAND_FIELDS = ("answers_stamp.sec", "answers_stamp.nanosec", "pressure")
 
 
 @dataclass(frozen=True)
