@@ -8,8 +8,10 @@ Prints, each measured in this run:
    log line), and over the runner's whole wall time, start-up included; median, min and max of
    --repeat runs, and the same for a driver that answers every state (--driver-every-step);
 2. the graph's cycle time (loop wall time per step) against a bare rclpy ping-pong round trip
-   between two processes (bench/pingpong.py), and their ratio; also the cycle less the compute
-   of one step (in process: the plant's step with its outputs, and the controller's);
+   between two processes (bench/pingpong.py), and their ratio: once against the ping-pong of
+   --round-trips, and run by run against a ping-pong of --round-trips / --repeat just before
+   each run; also the cycle less the compute of one step (in process: the plant's step with
+   its outputs, and the controller's);
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
@@ -129,13 +131,19 @@ def in_process_step() -> float:
     return best + observe
 
 
-def lockstep_runs(tmp: Path, repeat: int, label: str, *extra: str) -> tuple[list[float], Path]:
-    """Loop wall times of repeat lock-step runs; the folder of the last."""
-    loops = []
+def lockstep_runs(
+    tmp: Path, repeat: int, label: str, *extra: str, round_trips: int = 0
+) -> tuple[list[float], list[float], Path]:
+    """Loop wall times of repeat lock-step runs, and with round_trips > 0 the median ping-pong
+    measured just before each (this machine's speed drifts by up to half within minutes);
+    the folder of the last run."""
+    loops, pings = [], []
     for i in range(repeat):
+        if round_trips:
+            pings.append(statistics.median(ping_pong(round_trips, 95)))
         loop, _, run = graph_run(tmp / f"{label}{i}", "lockstep", 80 + i, *extra)
         loops.append(loop)
-    return loops, run
+    return loops, pings, run
 
 
 def spread(values: list[float]) -> str:
@@ -159,8 +167,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         rt = ping_pong(args.round_trips, 91)
         _, wall, _ = graph_run(Path(tmp) / "whole", "lockstep", 92)
-        loops, run = lockstep_runs(Path(tmp), args.repeat, "lockstep")
-        every, _ = lockstep_runs(Path(tmp), args.repeat, "every", "--driver-every-step")
+        loops, pings, run = lockstep_runs(
+            Path(tmp), args.repeat, "lockstep", round_trips=args.round_trips // args.repeat
+        )
+        every, _, _ = lockstep_runs(Path(tmp), args.repeat, "every", "--driver-every-step")
         bag = read_bag(run / "bag")
         truth = bag["/rail/truth/state"]
         sim_time, steps = float(truth.t[-1]), len(truth)
@@ -185,6 +195,12 @@ def main() -> None:
             f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
         )
         print(f"  ratio cycle / ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
+        paired = [c / p for c, p in zip(cycles, pings, strict=True)]
+        print(
+            f"  ... each run against a ping-pong of {args.round_trips // args.repeat} round trips "
+            f"just before it: {spread(paired)}   (ping-pongs: "
+            f"{', '.join(f'{p * 1e3:.3f}' for p in pings)} ms)"
+        )
         overhead = (cycle - compute) / ping_median
         print(f"  ratio (cycle - in-process step) / ping-pong: {overhead:.2f}")
         replay_wall = replay(run / "bag", Path(tmp) / "replay", 94)
