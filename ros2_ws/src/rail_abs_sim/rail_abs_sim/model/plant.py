@@ -369,8 +369,8 @@ class Plant:
     vehicle parameters (e.g. for sweeps). step(valve_command) takes one supervised pressure command
     per axle (Pa), advances exactly scenario.dt and returns the outputs at t_{k+1}.
 
-    Lookahead: the valve's dead time (whole periods) delays each command by at least one period
-    in most vehicles, so the period after t_k does not depend on the command given at t_k.
+    Lookahead: where the valve's dead time is one period or more (the default 20 ms at a period
+    of 20 ms or less), the period after t_k does not depend on the command given at t_k.
     advance_ahead() then integrates it before that command comes, and advance(command) only
     queues the command; a lock-step graph computes while the command is in flight.
     """
