@@ -12,10 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from rail_abs_sim.analysis.metrics import MetricParams, compute_metrics
 from rail_abs_sim.analysis.regression import compare_commands
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
 from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
@@ -124,6 +126,36 @@ def test_graph_agrees_with_in_process_run(paper_run):
     library = run_in_process(scenario, dt=GRAPH_DT, valve=supervised_valve(scenario.params.n_axles))
     graph_distance = report.value("stopping_distance")
     assert graph_distance == pytest.approx(library.stopping_distance, rel=1e-3)
+
+
+def _assert_truth_is_the_in_process_run(bag_dir: Path, scenario) -> None:
+    """Every state of the graph's bag equals the library's run of the scenario, to the bit."""
+    library = run_in_process(scenario, dt=GRAPH_DT, valve=supervised_valve(scenario.params.n_axles))
+    state = truth(read_bag(bag_dir))
+    assert len(state) == len(library.v)
+    np.testing.assert_allclose(state.t, library.t, rtol=0.0, atol=1e-12)  # stamps: whole ns
+    np.testing.assert_array_equal(state["s"], library.s)
+    np.testing.assert_array_equal(state["v"], library.v)
+    axle_omega = 0.5 * (state["omega_left"] + state["omega_right"])
+    np.testing.assert_array_equal(axle_omega, library.omega)
+
+
+def test_graph_truth_is_the_in_process_run_to_the_bit(paper_run):
+    scenario = load_scenario(SCENARIOS / "paper.yaml")
+    assert Plant.from_scenario(scenario.replace(dt=GRAPH_DT)).lookahead  # integrated ahead
+    _assert_truth_is_the_in_process_run(paper_run[0] / "bag", scenario)
+
+
+def test_without_lookahead_the_graph_is_the_in_process_run_to_the_bit(tmp_path):
+    document = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    document["vehicle"]["overrides"] = {"dead_time": 0.0}
+    path = tmp_path / "no_dead_time.yaml"
+    path.write_text(yaml.safe_dump(document))
+    scenario = load_scenario(path)
+    assert not Plant.from_scenario(scenario.replace(dt=GRAPH_DT)).lookahead  # steps after
+    result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT))
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
+    _assert_truth_is_the_in_process_run(tmp_path / "run" / "bag", scenario)
 
 
 def test_killed_controller_falls_back_to_the_driver(tmp_path):
