@@ -260,9 +260,9 @@ def node_processes(
             True,
         ),
         # The recorder starts last, so that each writer tends to match it after the nodes that
-        # answer: Fast DDS sends a sample to its readers in the order they matched, and a send
-        # that wakes a sleeping process costs tens of us here (docs/benchmarks.md). Nothing
-        # depends on it: plant, controller and driver wait for the recorder before publishing.
+        # answer: Fast DDS sends a sample to its readers one after the other, and a send that
+        # wakes a sleeping process costs tens of us here (measured gain: docs/benchmarks.md).
+        # Nothing depends on it: plant, controller and driver wait for the recorder.
         (
             "recorder",
             "rail_abs_sim",
