@@ -158,7 +158,7 @@ class FixedLayout:
     def _values_of(self, msg: Any) -> list[Any]:
         values: list[Any] = []
         for slot in self.slots.values():
-            value = _field(msg, slot.name)
+            value = attrgetter(slot.name)(msg)
             if slot.count is None:
                 values.append(value)
             else:
@@ -232,13 +232,7 @@ class FieldReader:
             self._where = tuple(self._layout.index(name) for name in self._names)
         except CdrLayoutError:
             self._layout = None
-        return tuple(_plain(_field(msg, name)) for name in self._names)
-
-
-def _field(msg: Any, name: str) -> Any:
-    for part in name.split("."):
-        msg = getattr(msg, part)
-    return msg
+        return tuple(_plain(attrgetter(name)(msg)) for name in self._names)
 
 
 def _plain(value: Any) -> Any:
