@@ -14,14 +14,16 @@ N = 6131.25  # half the paper's axle load (N)
 F11 = 7.44e6  # (N)
 
 
+def force_coefficient(law, cond, V, gx, normal=N, f11=F11, fy_lin=0.0):
+    """|Fx|/N at longitudinal creepage gx through the readable contact functions."""
+    f_lin = float(np.hypot(f11 * gx, fy_lin))
+    q = saturation_factor(law, f_lin, cond.mu(gx * V) * normal, cond.kA, cond.kS)
+    return q * f11 * gx / normal
+
+
 def brute_force(law: str, name: str, V: float) -> float:
     cond = CONDITIONS[name]
-    gx = np.logspace(-5, 0, 20001)
-    coefficients = [
-        saturation_factor(law, F11 * g, cond.mu(g * V) * N, cond.kA, cond.kS) * F11 * g / N
-        for g in gx
-    ]
-    return float(max(coefficients))
+    return float(max(force_coefficient(law, cond, V, g) for g in np.logspace(-5, 0, 20001)))
 
 
 def test_she_at_constant_friction_reaches_mu_exactly():
@@ -95,10 +97,7 @@ def _golden_section_peak(law, cond, V, normal, f11, fy_lin):
     """The search peak_adhesion used before Brent's: 30 golden-section steps, then the bound."""
 
     def coefficient(log_gx):
-        gx = 10.0**log_gx
-        f_lin = float(np.hypot(f11 * gx, fy_lin))
-        q = saturation_factor(law, f_lin, cond.mu(gx * V) * normal, cond.kA, cond.kS)
-        return q * f11 * gx / normal
+        return force_coefficient(law, cond, V, 10.0**log_gx, normal, f11, fy_lin)
 
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     lo, hi = -5.0, 0.0
