@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,6 +16,7 @@ import yaml
 
 from rail_abs_sim.analysis.synthetic import write_synthetic_bag
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.runner import fifo_refusal
 from support.graph_run import SCENARIOS
 from support.ros_env import executable, isolated_env
 
@@ -102,6 +106,8 @@ def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
         ("rail_abs_controller", "bang_bang", {"threshold": "1.5"}, "threshold"),
         ("rail_abs_controller", "bang_bang", {"threshold": "1"}, "threshold"),  # int, not float
         ("rail_abs_controller", "controller_host", {"plugin": "nope"}, "plugin"),
+        ("rail_abs_sim", "plant", {"scenario": PAPER, "sched_priority": "100"}, "sched_priority"),
+        ("rail_abs_controller", "bang_bang", {"sched_priority": "-1"}, "sched_priority"),
     ],
 )
 def test_bad_parameter_refuses_to_start(package, name, params, named):
@@ -164,6 +170,81 @@ def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):
     assert len(niceness) > 5, niceness  # the DDS threads
     assert set(niceness.values()) == {0}, niceness
     assert process.returncode == 0, log.read_text()
+
+
+FIFO_NODES = ["plant", "controller_host"]  # the nodes the lock-step cycle waits on
+
+
+@pytest.mark.parametrize("node", FIFO_NODES)
+def test_sched_priority_puts_every_thread_on_fifo(node, tmp_path):
+    """Its DDS threads too: the one that receives the command is on the cycle's path."""
+    refusal = fifo_refusal(7)
+    if refusal is not None:
+        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
+    package, name, params = nodes(tmp_path)[node]
+    log = tmp_path / "node.log"
+    process = start(node_argv(package, name, {**params, "sched_priority": 7}), log, STARTED[node])
+    try:
+        tids = [int(task.name) for task in Path(f"/proc/{process.pid}/task").iterdir()]
+        policies = {tid: (os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority)
+                    for tid in tids}  # fmt: skip
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=20)
+    assert len(policies) > 5, policies  # the main thread and the DDS threads
+    assert set(policies.values()) == {(os.SCHED_FIFO, 7)}, policies
+    assert process.returncode == 0, log.read_text()
+
+
+def without_fifo() -> tuple[list[str], object]:
+    """An argv prefix and a preexec_fn that take SCHED_FIFO away: no CAP_SYS_NICE (setpriv,
+    which root needs) and an rtprio limit of 0."""
+    setpriv = shutil.which("setpriv")
+    if setpriv is None and os.geteuid() == 0:
+        pytest.skip("setpriv is needed to take CAP_SYS_NICE from root")
+    prefix = [setpriv, "--inh-caps=-sys_nice", "--bounding-set=-sys_nice"] if setpriv else []
+    return prefix, lambda: resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+
+
+@pytest.mark.parametrize("node", FIFO_NODES)
+def test_refused_sched_priority_stops_the_node_with_the_reason(node, tmp_path):
+    prefix, preexec = without_fifo()
+    package, name, params = nodes(tmp_path)[node]
+    result = subprocess.run(
+        [*prefix, *node_argv(package, name, {**params, "sched_priority": 7})],
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        preexec_fn=preexec,
+    )
+    assert result.returncode == 2, result.stderr
+    assert "sched_priority = 7: SCHED_FIFO refused" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("priority", "named", "refuse"),
+    [("100", "outside [0, 99]", False), ("5", "SCHED_FIFO refused", True)],
+)
+def test_runner_refuses_a_sched_priority_it_cannot_use(priority, named, refuse, tmp_path):
+    prefix, preexec = without_fifo() if refuse else ([], None)
+    out = tmp_path / "run"
+    result = subprocess.run(
+        [*prefix, str(executable("rail_abs_sim", "run_scenario")), PAPER, "--out", str(out),
+         "--sched-priority", priority],
+        env=isolated_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+        preexec_fn=preexec,
+    )  # fmt: skip
+    assert result.returncode == 2, result.stderr
+    assert f"--sched-priority = {priority}" in result.stderr
+    assert named in result.stderr
+    assert not out.exists(), "nothing may start"
 
 
 def test_recorder_never_overwrites_a_bag(tmp_path):

@@ -20,6 +20,7 @@ from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
+from rail_abs_sim.runner import fifo_refusal
 from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
 from support.graph_run import (
     GRAPH_DT,
@@ -107,10 +108,26 @@ def test_paper_run_lost_no_message(paper_run):
 
 
 def test_lockstep_runs_are_identical(paper_run, tmp_path):
-    first = read_bag(paper_run[0] / "bag")
     result = run_graph("paper.yaml", tmp_path / "again", "--dt", str(GRAPH_DT))
     assert result.returncode == 0, result.stderr
-    second = read_bag(tmp_path / "again" / "bag")
+    _assert_same_messages(read_bag(paper_run[0] / "bag"), read_bag(tmp_path / "again" / "bag"))
+
+
+def test_lockstep_run_at_fifo_priority_is_identical(paper_run, tmp_path):
+    """Real-time scheduling of the plant and the controller changes the speed, not the data."""
+    refusal = fifo_refusal(10)
+    if refusal is not None:
+        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
+    out = tmp_path / "fifo"
+    result = run_graph("paper.yaml", out, "--dt", str(GRAPH_DT), "--sched-priority", "10")
+    assert result.returncode == 0, result.stderr + explain(out)
+    assert "threads at SCHED_FIFO priority 10" in (out / "logs" / "plant.log").read_text()
+    assert "at SCHED_FIFO priority 10" in (out / "logs" / "controller.log").read_text()
+    _assert_same_messages(read_bag(paper_run[0] / "bag"), read_bag(out / "bag"))
+
+
+def _assert_same_messages(first, second) -> None:
+    """Every message of two bags equal, field by field, but the wall-clock timing."""
     assert set(first.topics) == set(second.topics)
     for topic in sorted(set(first.topics) - TIMED_TOPICS):
         a, b = first[topic], second[topic]

@@ -19,3 +19,7 @@ class PluginInterfaceError(ControllerError, ValueError):
 
 class CdrLayoutError(ControllerError, ValueError):
     """A message has no fixed CDR layout, or values do not fit the layout they are packed into."""
+
+
+class SchedulingError(ControllerError, OSError):
+    """The operating system refused the real-time scheduling a node was asked to run with."""

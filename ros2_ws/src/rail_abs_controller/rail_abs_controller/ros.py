@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import struct
 import sys
@@ -25,7 +26,7 @@ from rclpy.signals import (
 )
 
 from rail_abs_controller.cdr import FixedLayout
-from rail_abs_controller.errors import CdrLayoutError
+from rail_abs_controller.errors import CdrLayoutError, SchedulingError
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -172,6 +173,41 @@ def declare_bool(node: Node, name: str, default: bool, description: str) -> bool
     """Declare a boolean parameter with a description."""
     descriptor = ParameterDescriptor(description=description)
     return bool(node.declare_parameter(name, default, descriptor).value)
+
+
+SCHED_PRIORITY_DESCRIPTION = (
+    "SCHED_FIFO priority (1-99) of every thread of this process, DDS threads included, as "
+    "ros2_control's controller manager runs its loop; 0 keeps the default scheduler. Needs "
+    "CAP_SYS_NICE or an rtprio limit (ulimit -r) of at least this value"
+)
+
+
+def declare_sched_priority(node: Node) -> int:
+    """Declare `sched_priority` and apply it (use_fifo_scheduling) when it is not 0."""
+    priority = declare_int(node, "sched_priority", 0, SCHED_PRIORITY_DESCRIPTION, 0, 99)
+    if priority:
+        use_fifo_scheduling(priority)
+    return priority
+
+
+def use_fifo_scheduling(priority: int) -> None:
+    """Put every thread of this process on SCHED_FIFO at priority; threads it starts later
+    inherit the policy. Raises SchedulingError, naming the parameter, where it is refused.
+
+    In lock-step the cycle waits on the plant and the controller in turn; at a real-time
+    priority neither waits for a core behind the recorder (docs/benchmarks.md)."""
+    try:
+        param = os.sched_param(priority)
+        for tid in os.listdir("/proc/self/task"):
+            with suppress(ProcessLookupError):  # a thread that has ended meanwhile
+                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+    except (AttributeError, OSError) as exc:  # AttributeError: no sched_setscheduler (not Linux)
+        msg = (
+            f"parameter sched_priority = {priority}: SCHED_FIFO refused ({exc}); it needs Linux "
+            f"and CAP_SYS_NICE or an rtprio limit of at least {priority} (ulimit -r); "
+            "0 keeps the default scheduler"
+        )
+        raise SchedulingError(msg) from exc
 
 
 def wait_for_subscribers(node: Node, publisher: Any, count: int, timeout: float = 10.0) -> bool:

@@ -1,6 +1,7 @@
 """Run one scenario through the node graph: each node its own process, in an isolated domain.
 
     run_scenario SCENARIO.yaml [--out RUN_DIR] [--mode lockstep|realtime] [--domain-id N]
+                 [--sched-priority P]
 
 The runner validates the scenario before starting anything, starts the controller (unless the
 scenario has none), the driver, the plant and the recorder, shows progress, and stops everything
@@ -216,8 +217,13 @@ def node_processes(
     mode: str,
     dt: float = 0.0,
     driver_every_step: bool = False,
+    sched_priority: int = 0,
 ) -> list[NodeProcess]:
-    """The graph for a scenario, with one params file per node under run_dir/params."""
+    """The graph for a scenario, with one params file per node under run_dir/params.
+
+    sched_priority > 0 runs the plant and the controller, whom the lock-step cycle waits on in
+    turn, at that SCHED_FIFO priority. The driver and the recorder keep the default scheduler:
+    the recorder is off the cycle's path, and its deep queues let it catch up on the idle time."""
     params_dir = run_dir / "params"
     params_dir.mkdir(parents=True)
     has_controller = scenario.controller is not None
@@ -228,7 +234,11 @@ def node_processes(
                 "controller",
                 "rail_abs_controller",
                 "controller_host",
-                {**controller_parameters(scenario), "expected_subscribers": 2},  # plant, recorder
+                {
+                    **controller_parameters(scenario),
+                    "expected_subscribers": 2,  # plant, recorder
+                    "sched_priority": sched_priority,
+                },
                 False,
             )
         )
@@ -256,6 +266,7 @@ def node_processes(
                 "expect_recorder": True,
                 "dt": dt,
                 "stay_after_end": True,
+                "sched_priority": sched_priority,
             },
             True,
         ),
@@ -377,7 +388,42 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         action="store_true",
         help="the driver answers every state, not only where its demand changes (same results)",
     )
+    parser.add_argument(
+        "--sched-priority",
+        type=int,
+        default=0,
+        help="run the plant and the controller at this SCHED_FIFO priority (1-99; needs "
+        "CAP_SYS_NICE or an rtprio limit); 0, the default, keeps the default scheduler",
+    )
     return parser.parse_args(argv)
+
+
+def fifo_refusal(priority: int) -> str | None:
+    """Why SCHED_FIFO at priority is refused here, or None. Tried in a throwaway child, so
+    that the runner refuses before it starts any node."""
+    probe = (
+        "import os, sys\nos.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(sys.argv[1])))"
+    )
+    tried = subprocess.run(
+        [sys.executable, "-c", probe, str(priority)], capture_output=True, text=True, check=False
+    )
+    if tried.returncode == 0:
+        return None
+    return (tried.stderr.strip().splitlines() or [f"exit status {tried.returncode}"])[-1]
+
+
+def sched_priority_error(priority: int) -> str | None:
+    """The error for --sched-priority, or None when it can be used."""
+    if not 0 <= priority <= 99:
+        return f"--sched-priority = {priority} is outside [0, 99]"
+    reason = fifo_refusal(priority) if priority else None
+    if reason is None:
+        return None
+    return (
+        f"--sched-priority = {priority}: SCHED_FIFO refused here ({reason}); it needs Linux and "
+        f"CAP_SYS_NICE or an rtprio limit of at least {priority} (ulimit -r); 0 keeps the "
+        "default scheduler"
+    )
 
 
 def default_run_dir(scenario: Scenario) -> Path:
@@ -399,6 +445,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_BAD_INPUT
+    if (error := sched_priority_error(args.sched_priority)) is not None:
+        print(f"run_scenario: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     run_dir = args.out or default_run_dir(scenario)
     if run_dir.exists():
         print(
@@ -417,7 +466,13 @@ def run(scenario: Scenario, scenario_path: Path, run_dir: Path, args: argparse.N
     run_dir.mkdir(parents=True)
     graph = Graph(
         node_processes(
-            scenario, scenario_path, run_dir, args.mode, args.dt, args.driver_every_step
+            scenario,
+            scenario_path,
+            run_dir,
+            args.mode,
+            args.dt,
+            args.driver_every_step,
+            args.sched_priority,
         ),
         isolated_env(args.domain_id),
         Progress(sys.stderr, args.quiet),

@@ -35,15 +35,18 @@ from rail_abs_controller.api import OPTIONAL_INPUTS
 from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
+    SCHED_PRIORITY_DESCRIPTION,
     MessageLoop,
     PackedPublisher,
     declare_bool,
     declare_float,
+    declare_int,
     declare_str,
     demand_holds,
     run_node,
     stamp_ns,
     take_newest,
+    use_fifo_scheduling,
 )
 from rail_abs_msgs.msg import (
     AxleSpeed,
@@ -79,6 +82,7 @@ class PlantNodeParams:
     progress_period: float  # simulated time between progress lines (s)
     dt: float  # control period overriding the scenario's, 0 keeps it (s)
     stay_after_end: bool  # keep serving after the end until SIGINT
+    sched_priority: int  # SCHED_FIFO priority of the process's threads, 0: default scheduler (-)
     supervision: SupervisionParams
 
 
@@ -112,6 +116,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         stay_after_end=declare_bool(
             node, "stay_after_end", False, "after the end status, keep running until SIGINT"
         ),
+        sched_priority=declare_int(node, "sched_priority", 0, SCHED_PRIORITY_DESCRIPTION, 0, 99),
         supervision=SupervisionParams(
             command_timeout=f(node, "command_timeout", 0.1,
                               "age at which a command is stale (s)", 1e-6, 60.0),
@@ -183,6 +188,9 @@ class PlantNode(Node):
             for topic in (topics.TRUTH, topics.SENSORS, topics.BRAKE_STATUS, topics.CLOCK,
                           topics.TIMING)
         }  # fmt: skip
+        if params.sched_priority:
+            use_fifo_scheduling(params.sched_priority)
+            self.get_logger().info(f"threads at SCHED_FIFO priority {params.sched_priority}")
 
     # ---------------------------------------------------------------- callbacks store
 
