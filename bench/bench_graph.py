@@ -15,6 +15,12 @@ Prints, each measured in this run:
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
+
+Items 1, 2 and 4 are measured twice: with the default scheduler, and with the plant and the
+controller at SCHED_FIFO (`run_scenario --sched-priority`, --sched-priority here, 10 by
+default; 0 skips it). The FIFO runs are set against ping-pongs with the default scheduler and
+at that priority (both ends), and their ratio against the faster of the two: FIFO slows a bare
+ping-pong on this machine, so the default one is the stricter baseline.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
-from rail_abs_sim.runner import isolated_env
+from rail_abs_sim.runner import fifo_refusal, isolated_env
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
@@ -52,13 +58,13 @@ def env(domain: int) -> dict[str, str]:
     return isolated_env(domain)
 
 
-def ping_pong(count: int, domain: int) -> list[float]:
-    pong = subprocess.Popen(
-        [sys.executable, str(ROOT / "bench/pingpong.py"), "pong"], env=env(domain)
-    )
+def ping_pong(count: int, domain: int, priority: int = 0) -> list[float]:
+    """Round-trip times (s); priority > 0: both ends at that SCHED_FIFO priority."""
+    script = [sys.executable, str(ROOT / "bench/pingpong.py"), "--sched-priority", str(priority)]
+    pong = subprocess.Popen([*script, "pong"], env=env(domain))
     try:
         out = subprocess.run(
-            [sys.executable, str(ROOT / "bench/pingpong.py"), "ping", str(count)],
+            [*script, "ping", str(count)],
             env=env(domain),
             capture_output=True,
             text=True,
@@ -132,15 +138,20 @@ def in_process_step() -> float:
 
 
 def lockstep_runs(
-    tmp: Path, repeat: int, label: str, *extra: str, round_trips: int = 0
-) -> tuple[list[float], list[float], Path]:
-    """Loop wall times of repeat lock-step runs, and with round_trips > 0 the median ping-pong
-    measured just before each (this machine's speed drifts by up to half within minutes);
-    the folder of the last run."""
+    tmp: Path,
+    repeat: int,
+    label: str,
+    *extra: str,
+    round_trips: int = 0,
+    baselines: tuple[int, ...] = (0,),
+) -> tuple[list[float], list[dict[int, float]], Path]:
+    """Loop wall times of repeat lock-step runs; with round_trips > 0, just before each run the
+    median ping-pong at each priority of baselines (this machine's speed drifts by up to half
+    within minutes); the folder of the last run."""
     loops, pings = [], []
     for i in range(repeat):
         if round_trips:
-            pings.append(statistics.median(ping_pong(round_trips, 95)))
+            pings.append({p: statistics.median(ping_pong(round_trips, 95, p)) for p in baselines})
         loop, _, run = graph_run(tmp / f"{label}{i}", "lockstep", 80 + i, *extra)
         loops.append(loop)
     return loops, pings, run
@@ -150,10 +161,81 @@ def spread(values: list[float]) -> str:
     return f"median {statistics.median(values):.2f}, min {min(values):.2f}, max {max(values):.2f}"
 
 
+def scheduler(priority: int) -> str:
+    return f"SCHED_FIFO {priority}" if priority else "default scheduler"
+
+
+def lockstep_report(
+    tmp: Path, args: argparse.Namespace, compute: float, priority: int
+) -> tuple[Path, float]:
+    """Print the lock-step figures with the plant and the controller at a scheduling priority
+    (0: the default scheduler), against ping-pongs with the default scheduler and, for a FIFO
+    run, at its priority too; the ratio's baseline is the faster of them. Returns the last
+    run's folder and the baseline ping-pong's median."""
+    sched = ("--sched-priority", str(priority)) if priority else ()
+    baselines = (0, priority) if priority else (0,)
+    rts = {p: ping_pong(args.round_trips, 91, p) for p in baselines}
+    loops, pings, run = lockstep_runs(
+        tmp,
+        args.repeat,
+        f"lockstep{priority}-",
+        *sched,
+        round_trips=args.round_trips // args.repeat,
+        baselines=baselines,
+    )
+    truth = read_bag(run / "bag")["/rail/truth/state"]
+    sim_time, steps = float(truth.t[-1]), len(truth)
+    cycles = [loop / steps for loop in loops]
+    cycle = statistics.median(cycles)
+    print(f"lock-step, 100 Hz, recorder on: {steps} steps, {sim_time:.2f} s simulated")
+    print(
+        f"  real-time factor (plant loop), {args.repeat} runs: "
+        f"{spread([sim_time / loop for loop in loops])}   (target >= 10x)"
+    )
+    print(f"  graph cycle: median {cycle * 1e3:.3f} ms per step")
+    print(f"  in process, plant, outputs and controller: {compute * 1e3:.3f} ms per step")
+    for p, rt in rts.items():
+        print(
+            f"  bare rclpy ping-pong round trip, {scheduler(p)}: median "
+            f"{statistics.median(rt) * 1e3:.3f} ms, p99 {np.percentile(rt, 99) * 1e3:.3f} ms "
+            f"over {len(rt)}; cycle / ping-pong {cycle / statistics.median(rt):.2f}"
+        )
+    ping_median = min(statistics.median(rt) for rt in rts.values())
+    print(f"  ratio cycle / the faster ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
+    paired = [c / min(p.values()) for c, p in zip(cycles, pings, strict=True)]
+    measured = "; ".join(" / ".join(f"{p[b] * 1e3:.3f}" for b in baselines) for p in pings)
+    print(
+        f"  ... each run against the faster of the ping-pongs of {args.round_trips // args.repeat} "
+        f"round trips just before it: {spread(paired)}   (ping-pongs, "
+        f"{' / '.join(scheduler(b) for b in baselines)}: {measured} ms)"
+    )
+    print(f"  ratio (cycle - in-process step) / ping-pong: {(cycle - compute) / ping_median:.2f}")
+    return run, ping_median
+
+
+def realtime_report(tmp: Path, ping_median: float, priority: int) -> None:
+    """Print the real-time mode's command latency and deadline misses at a priority."""
+    sched = ("--sched-priority", str(priority)) if priority else ()
+    _, _, run = graph_run(tmp / f"realtime{priority}", "realtime", 93, *sched)
+    timing = read_bag(run / "bag")["/rail/sim/timing"]
+    latency = timing["latency"][np.isfinite(timing["latency"])]
+    misses = int(timing["deadline_miss"].sum())
+    p50, p99 = np.percentile(latency, 50), np.percentile(latency, 99)
+    print(
+        f"real time, 100 Hz: {len(timing)} steps, latency p50 {p50 * 1e3:.3f} ms, "
+        f"p99 {p99 * 1e3:.3f} ms, max {latency.max() * 1e3:.3f} ms, "
+        f"deadline misses {misses} ({100 * misses / len(timing):.2f} %)"
+    )
+    print(f"  ratio p50 latency / ping-pong: {p50 / ping_median:.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--round-trips", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=5, help="lock-step runs of each kind")
+    parser.add_argument(
+        "--sched-priority", type=int, default=10, help="SCHED_FIFO priority of the second pass"
+    )
     args = parser.parse_args()
     cpu = next(
         (
@@ -164,61 +246,37 @@ def main() -> None:
         platform.processor(),
     )
     print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
-    with tempfile.TemporaryDirectory() as tmp:
-        rt = ping_pong(args.round_trips, 91)
-        _, wall, _ = graph_run(Path(tmp) / "whole", "lockstep", 92)
-        loops, pings, run = lockstep_runs(
-            Path(tmp), args.repeat, "lockstep", round_trips=args.round_trips // args.repeat
-        )
-        every, _, _ = lockstep_runs(Path(tmp), args.repeat, "every", "--driver-every-step")
-        bag = read_bag(run / "bag")
-        truth = bag["/rail/truth/state"]
-        sim_time, steps = float(truth.t[-1]), len(truth)
-        cycles = [loop / steps for loop in loops]
-        cycle = statistics.median(cycles)
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
         compute = in_process_step()
-        ping_median = statistics.median(rt)
-        print(f"lock-step, 100 Hz, recorder on: {steps} steps, {sim_time:.2f} s simulated")
-        print(
-            f"  real-time factor (plant loop), {args.repeat} runs: "
-            f"{spread([sim_time / loop for loop in loops])}   (target >= 10x)"
-        )
+        print("default scheduler:")
+        run, ping_median = lockstep_report(tmp, args, compute, 0)
+        sim_time = float(read_bag(run / "bag")["/rail/truth/state"].t[-1])
+        _, wall, _ = graph_run(tmp / "whole", "lockstep", 92)
+        print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
+        every, _, _ = lockstep_runs(tmp, args.repeat, "every", "--driver-every-step")
         print(
             "  ... driver answering every state (--driver-every-step): "
             f"{spread([sim_time / loop for loop in every])}"
         )
-        print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
-        print(f"  graph cycle: median {cycle * 1e3:.3f} ms per step")
-        print(f"  in process, plant, outputs and controller: {compute * 1e3:.3f} ms per step")
-        print(
-            f"  bare rclpy ping-pong round trip: median {ping_median * 1e3:.3f} ms, "
-            f"p99 {np.percentile(rt, 99) * 1e3:.3f} ms over {len(rt)}"
-        )
-        print(f"  ratio cycle / ping-pong: {cycle / ping_median:.2f}   (target <= 2)")
-        paired = [c / p for c, p in zip(cycles, pings, strict=True)]
-        print(
-            f"  ... each run against a ping-pong of {args.round_trips // args.repeat} round trips "
-            f"just before it: {spread(paired)}   (ping-pongs: "
-            f"{', '.join(f'{p * 1e3:.3f}' for p in pings)} ms)"
-        )
-        overhead = (cycle - compute) / ping_median
-        print(f"  ratio (cycle - in-process step) / ping-pong: {overhead:.2f}")
-        replay_wall = replay(run / "bag", Path(tmp) / "replay", 94)
+        replay_wall = replay(run / "bag", tmp / "replay", 94)
         print(
             f"lock-step playback into bang_bang: {sim_time / replay_wall:.2f}x real time "
             f"(whole replay_bag run, start-up included: {replay_wall:.2f} s)"
         )
-        _, _, rt_run = graph_run(Path(tmp) / "realtime", "realtime", 93)
-        timing = read_bag(rt_run / "bag")["/rail/sim/timing"]
-        latency = timing["latency"][np.isfinite(timing["latency"])]
-        misses = int(timing["deadline_miss"].sum())
-        p50, p99 = np.percentile(latency, 50), np.percentile(latency, 99)
+        realtime_report(tmp, ping_median, 0)
+        priority = args.sched_priority
+        if not priority:
+            return
+        if (refusal := fifo_refusal(priority)) is not None:
+            print(f"SCHED_FIFO {priority}: not measured, refused here ({refusal})")
+            return
         print(
-            f"real time, 100 Hz: {len(timing)} steps, latency p50 {p50 * 1e3:.3f} ms, "
-            f"p99 {p99 * 1e3:.3f} ms, max {latency.max() * 1e3:.3f} ms, "
-            f"deadline misses {misses} ({100 * misses / len(timing):.2f} %)"
+            f"plant and controller at SCHED_FIFO {priority} (--sched-priority {priority}); "
+            "ping-pongs with the default scheduler and at that priority, both ends:"
         )
-        print(f"  ratio p50 latency / ping-pong: {p50 / ping_median:.2f}")
+        _, ping_median = lockstep_report(tmp, args, compute, priority)
+        realtime_report(tmp, ping_median, priority)
 
 
 if __name__ == "__main__":

@@ -2,14 +2,18 @@
 
     python bench/pingpong.py pong            # echoes std_msgs/Float64 from 'ping' to 'pong'
     python bench/pingpong.py ping N          # N round trips; prints JSON with the times (s)
+    python bench/pingpong.py --sched-priority 10 pong    # the same at SCHED_FIFO 10
 
-Both sides use rclpy's SingleThreadedExecutor and reliable QoS, as the graph's nodes do.
+Both sides use rclpy's SingleThreadedExecutor and reliable QoS, as the graph's nodes do. With
+--sched-priority the process goes on SCHED_FIFO before rclpy starts, so every thread it starts,
+the DDS threads included, inherits it, as in the graph's nodes (rail_abs_controller.ros).
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import sys
 import time
 
@@ -54,8 +58,13 @@ def ping(count: int) -> None:
 
 
 if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args[0] == "--sched-priority":
+        if priority := int(args[1]):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        args = args[2:]
     rclpy.init()
     try:
-        pong() if sys.argv[1] == "pong" else ping(int(sys.argv[2]))
+        pong() if args[0] == "pong" else ping(int(args[1]))
     finally:
         rclpy.try_shutdown()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import resource
 import shutil
 import signal
 import subprocess
@@ -196,28 +195,26 @@ def test_sched_priority_puts_every_thread_on_fifo(node, tmp_path):
     assert process.returncode == 0, log.read_text()
 
 
-def without_fifo() -> tuple[list[str], object]:
-    """An argv prefix and a preexec_fn that take SCHED_FIFO away: no CAP_SYS_NICE (setpriv,
-    which root needs) and an rtprio limit of 0."""
-    setpriv = shutil.which("setpriv")
-    if setpriv is None and os.geteuid() == 0:
-        pytest.skip("setpriv is needed to take CAP_SYS_NICE from root")
+def without_fifo() -> list[str]:
+    """An argv prefix that takes SCHED_FIFO away: an rtprio limit of 0 (util-linux prlimit),
+    and no CAP_SYS_NICE (setpriv), without which root may use it anyway."""
+    prlimit, setpriv = shutil.which("prlimit"), shutil.which("setpriv")
+    if prlimit is None or (setpriv is None and os.geteuid() == 0):
+        pytest.skip("util-linux's prlimit and setpriv are needed to take SCHED_FIFO away")
     prefix = [setpriv, "--inh-caps=-sys_nice", "--bounding-set=-sys_nice"] if setpriv else []
-    return prefix, lambda: resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
+    return [*prefix, prlimit, "--rtprio=0:0"]
 
 
 @pytest.mark.parametrize("node", FIFO_NODES)
 def test_refused_sched_priority_stops_the_node_with_the_reason(node, tmp_path):
-    prefix, preexec = without_fifo()
     package, name, params = nodes(tmp_path)[node]
     result = subprocess.run(
-        [*prefix, *node_argv(package, name, {**params, "sched_priority": 7})],
+        [*without_fifo(), *node_argv(package, name, {**params, "sched_priority": 7})],
         env=isolated_env(),
         capture_output=True,
         text=True,
         timeout=60,
         check=False,
-        preexec_fn=preexec,
     )
     assert result.returncode == 2, result.stderr
     assert "sched_priority = 7: SCHED_FIFO refused" in result.stderr
@@ -229,7 +226,7 @@ def test_refused_sched_priority_stops_the_node_with_the_reason(node, tmp_path):
     [("100", "outside [0, 99]", False), ("5", "SCHED_FIFO refused", True)],
 )
 def test_runner_refuses_a_sched_priority_it_cannot_use(priority, named, refuse, tmp_path):
-    prefix, preexec = without_fifo() if refuse else ([], None)
+    prefix = without_fifo() if refuse else []
     out = tmp_path / "run"
     result = subprocess.run(
         [*prefix, str(executable("rail_abs_sim", "run_scenario")), PAPER, "--out", str(out),
@@ -239,7 +236,6 @@ def test_runner_refuses_a_sched_priority_it_cannot_use(priority, named, refuse, 
         text=True,
         timeout=60,
         check=False,
-        preexec_fn=preexec,
     )  # fmt: skip
     assert result.returncode == 2, result.stderr
     assert f"--sched-priority = {priority}" in result.stderr
