@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import faulthandler
-import os
 import signal
 import struct
 import sys
@@ -26,7 +25,8 @@ from rclpy.signals import (
 )
 
 from rail_abs_controller.cdr import FixedLayout
-from rail_abs_controller.errors import CdrLayoutError, SchedulingError
+from rail_abs_controller.errors import CdrLayoutError
+from rail_abs_controller.scheduling import use_fifo_scheduling
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -188,26 +188,6 @@ def declare_sched_priority(node: Node) -> int:
     if priority:
         use_fifo_scheduling(priority)
     return priority
-
-
-def use_fifo_scheduling(priority: int) -> None:
-    """Put every thread of this process on SCHED_FIFO at priority; threads it starts later
-    inherit the policy. Raises SchedulingError, naming the parameter, where it is refused.
-
-    In lock-step the cycle waits on the plant and the controller in turn; at a real-time
-    priority neither waits for a core behind the recorder (docs/benchmarks.md)."""
-    try:
-        param = os.sched_param(priority)
-        for tid in os.listdir("/proc/self/task"):
-            with suppress(ProcessLookupError):  # a thread that has ended meanwhile
-                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
-    except (AttributeError, OSError) as exc:  # AttributeError: no sched_setscheduler (not Linux)
-        msg = (
-            f"parameter sched_priority = {priority}: SCHED_FIFO refused ({exc}); it needs Linux "
-            f"and CAP_SYS_NICE or an rtprio limit of at least {priority} (ulimit -r); "
-            "0 keeps the default scheduler"
-        )
-        raise SchedulingError(msg) from exc
 
 
 def wait_for_subscribers(node: Node, publisher: Any, count: int, timeout: float = 10.0) -> bool:

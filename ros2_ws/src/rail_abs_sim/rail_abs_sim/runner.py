@@ -399,31 +399,30 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def fifo_refusal(priority: int) -> str | None:
-    """Why SCHED_FIFO at priority is refused here, or None. Tried in a throwaway child, so
-    that the runner refuses before it starts any node."""
+    """Why SCHED_FIFO at priority is refused here (the message, naming --sched-priority), or
+    None. Tried in a throwaway child, so that the runner refuses before it starts any node."""
     probe = (
-        "import os, sys\nos.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(sys.argv[1])))"
+        "import sys\n"
+        "from rail_abs_controller.errors import SchedulingError\n"
+        "from rail_abs_controller.scheduling import use_fifo_scheduling\n"
+        "try:\n"
+        "    use_fifo_scheduling(int(sys.argv[1]), '--sched-priority')\n"
+        "except SchedulingError as exc:\n"
+        "    sys.exit(str(exc))\n"
     )
     tried = subprocess.run(
         [sys.executable, "-c", probe, str(priority)], capture_output=True, text=True, check=False
     )
     if tried.returncode == 0:
         return None
-    return (tried.stderr.strip().splitlines() or [f"exit status {tried.returncode}"])[-1]
+    return tried.stderr.strip() or f"SCHED_FIFO probe: exit status {tried.returncode}"
 
 
 def sched_priority_error(priority: int) -> str | None:
     """The error for --sched-priority, or None when it can be used."""
     if not 0 <= priority <= 99:
         return f"--sched-priority = {priority} is outside [0, 99]"
-    reason = fifo_refusal(priority) if priority else None
-    if reason is None:
-        return None
-    return (
-        f"--sched-priority = {priority}: SCHED_FIFO refused here ({reason}); it needs Linux and "
-        f"CAP_SYS_NICE or an rtprio limit of at least {priority} (ulimit -r); 0 keeps the "
-        "default scheduler"
-    )
+    return fifo_refusal(priority) if priority else None
 
 
 def default_run_dir(scenario: Scenario) -> Path:

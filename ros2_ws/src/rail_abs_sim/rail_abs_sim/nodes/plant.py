@@ -46,8 +46,8 @@ from rail_abs_controller.ros import (
     run_node,
     stamp_ns,
     take_newest,
-    use_fifo_scheduling,
 )
+from rail_abs_controller.scheduling import use_fifo_scheduling
 from rail_abs_msgs.msg import (
     AxleSpeed,
     BrakeCommand,
