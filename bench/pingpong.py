@@ -6,7 +6,7 @@
 
 Both sides use rclpy's SingleThreadedExecutor and reliable QoS, as the graph's nodes do. With
 --sched-priority the process goes on SCHED_FIFO before rclpy starts, so every thread it starts,
-the DDS threads included, inherits it, as in the graph's nodes (rail_abs_controller.ros).
+the DDS threads included, inherits it, as in the graph's nodes (rail_abs_controller.scheduling).
 """
 
 from __future__ import annotations
