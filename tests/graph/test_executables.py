@@ -171,7 +171,7 @@ def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):
     assert process.returncode == 0, log.read_text()
 
 
-FIFO_NODES = ["plant", "controller_host"]  # the nodes the lock-step cycle waits on
+FIFO_NODES = ["plant", "controller_host", "recorder"]  # what --sched-priority sets
 
 
 @pytest.mark.parametrize("node", FIFO_NODES)

@@ -115,14 +115,12 @@ def test_lockstep_runs_are_identical(paper_run, tmp_path):
 
 def test_lockstep_run_at_fifo_priority_is_identical(paper_run, tmp_path):
     """Real-time scheduling of the plant and the controller changes the speed, not the data."""
-    refusal = fifo_refusal(10)
-    if refusal is not None:
-        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
     out = tmp_path / "fifo"
-    result = run_graph("paper.yaml", out, "--dt", str(GRAPH_DT), "--sched-priority", "10")
+    result = run_graph("paper.yaml", out, "--dt", str(GRAPH_DT), *fifo_or_skip(10))
     assert result.returncode == 0, result.stderr + explain(out)
     assert "threads at SCHED_FIFO priority 10" in (out / "logs" / "plant.log").read_text()
     assert "at SCHED_FIFO priority 10" in (out / "logs" / "controller.log").read_text()
+    assert "threads at SCHED_FIFO priority 9" in (out / "logs" / "recorder.log").read_text()
     _assert_same_messages(read_bag(paper_run[0] / "bag"), read_bag(out / "bag"))
 
 
@@ -175,9 +173,27 @@ def test_without_lookahead_the_graph_is_the_in_process_run_to_the_bit(tmp_path):
     _assert_truth_is_the_in_process_run(tmp_path / "run" / "bag", scenario)
 
 
-def test_killed_controller_falls_back_to_the_driver(tmp_path):
+def fifo_or_skip(priority: int = 10) -> tuple[str, ...]:
+    """The runner arguments for SCHED_FIFO at priority; a skip where the system refuses it."""
+    refusal = fifo_refusal(priority)
+    if refusal is not None:
+        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
+    return ("--sched-priority", str(priority))
+
+
+SCHEDULERS = ["default", "fifo"]  # at FIFO the recorder runs below plant and controller
+
+
+def scheduler_args(scheduler: str) -> tuple[str, ...]:
+    return fifo_or_skip() if scheduler == "fifo" else ()
+
+
+@pytest.mark.parametrize("scheduler", SCHEDULERS)
+def test_killed_controller_falls_back_to_the_driver(scheduler, tmp_path):
     out = tmp_path / "kill"
-    rc, stderr = disturb_mid_run(out, 4.0, lambda _: kill(pid_of(out, "controller")))
+    rc, stderr = disturb_mid_run(
+        out, 4.0, lambda _: kill(pid_of(out, "controller")), *scheduler_args(scheduler)
+    )
     assert rc == 3, stderr + explain(out)
     assert "controller died" in stderr
     bag = read_bag(out / "bag")
@@ -200,16 +216,23 @@ def test_killed_controller_falls_back_to_the_driver(tmp_path):
     )
 
 
-def test_sigterm_to_runner_leaves_a_readable_bag(tmp_path):
+@pytest.mark.parametrize("scheduler", SCHEDULERS)
+def test_sigterm_to_runner_leaves_a_readable_bag(scheduler, tmp_path):
+    """Readable, and nothing the plant sent lost: every plant topic holds a message per state,
+    but the one a stop may cut between two publishes, and a command answers each state."""
     out = tmp_path / "term"
-    rc, stderr = disturb_mid_run(out, 3.0, lambda runner: runner.send_signal(signal.SIGTERM))
+    rc, stderr = disturb_mid_run(
+        out, 3.0, lambda runner: runner.send_signal(signal.SIGTERM), *scheduler_args(scheduler)
+    )
     assert rc == 130, stderr + explain(out)
     assert "interrupted" in stderr
     bag = read_bag(out / "bag")
     assert not bag.partial
-    state = truth(bag)
-    assert 3.0 <= state.t[-1] < 13.0
-    assert len(bag["/rail/brake/command"]) >= len(state) - 1
+    steps = len(truth(bag))
+    assert 3.0 <= truth(bag).t[-1] < 13.0
+    for topic in ("/clock", "/rail/sensors/axle_speed", "/rail/brake/status", "/rail/sim/timing"):
+        assert steps - 2 <= len(bag[topic]) <= steps, (topic, len(bag[topic]), steps)
+    assert steps - 1 <= len(bag["/rail/brake/command"]) <= steps
 
 
 def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):

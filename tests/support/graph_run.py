@@ -102,10 +102,10 @@ def explain(out: Path, lines: int = 15) -> str:
     return "\n".join(parts)
 
 
-def disturb_mid_run(out: Path, t_sim: float, disturb) -> tuple[int, str]:
-    """Run the paper's stop, call disturb(runner) once the plant is at t_sim, and let the run
-    end: (runner's exit status, its stderr)."""
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+def disturb_mid_run(out: Path, t_sim: float, disturb, *extra: str) -> tuple[int, str]:
+    """Run the paper's stop (extra: more runner arguments), call disturb(runner) once the plant
+    is at t_sim, and let the run end: (runner's exit status, its stderr)."""
+    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT), *extra)
     try:
         wait_for_sim_time(out, t_sim)
         disturb(runner)

@@ -222,8 +222,8 @@ def node_processes(
     """The graph for a scenario, with one params file per node under run_dir/params.
 
     sched_priority > 0 runs the plant and the controller, whom the lock-step cycle waits on in
-    turn, at that SCHED_FIFO priority. The driver and the recorder keep the default scheduler:
-    the recorder is off the cycle's path, and its deep queues let it catch up on the idle time."""
+    turn, at that SCHED_FIFO priority, and the recorder one below (recorder_priority). The
+    driver, which answers rarely, keeps the default scheduler."""
     params_dir = run_dir / "params"
     params_dir.mkdir(parents=True)
     has_controller = scenario.controller is not None
@@ -282,6 +282,7 @@ def node_processes(
                 "bag": str(run_dir / "bag"),
                 "lockstep": mode == "lockstep" and has_controller,
                 "nice": 10,
+                "sched_priority": recorder_priority(sched_priority),
             },
             True,
         ),
@@ -290,6 +291,14 @@ def node_processes(
         node_process(run_dir, name, package, exe, params, critical)
         for name, package, exe, params, critical in specs
     ]
+
+
+def recorder_priority(sched_priority: int) -> int:
+    """The recorder's SCHED_FIFO priority beside plant and controller at sched_priority: one
+    below, so that it never delays them, yet still at FIFO. Left at the default scheduler, it
+    was starved behind them, fell steps behind, and lost the samples in flight when a node died
+    (a SIGKILLed controller, a SIGTERM to the runner; docs/benchmarks.md)."""
+    return max(sched_priority - 1, 1) if sched_priority else 0
 
 
 def node_process(

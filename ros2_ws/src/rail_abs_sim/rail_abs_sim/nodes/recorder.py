@@ -30,6 +30,7 @@ from rail_abs_controller.ros import (
     declare_bool,
     declare_float,
     declare_int,
+    declare_sched_priority,
     declare_str,
     run_node,
 )
@@ -83,6 +84,8 @@ class Recorder(Node):
         )
         if niceness:
             os.nice(niceness)  # on Linux: this thread only (tests/graph/test_executables.py)
+        if priority := declare_sched_priority(self):
+            self.get_logger().info(f"threads at SCHED_FIFO priority {priority}")
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)
