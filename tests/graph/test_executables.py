@@ -110,17 +110,17 @@ def test_node_starts_and_exits_0_on_sigint(node, tmp_path):
     ],
 )
 def test_bad_parameter_refuses_to_start(package, name, params, named):
+    assert named in refusal(node_argv(package, name, params))
+
+
+def refusal(argv: list[str]) -> str:
+    """Run a node that must refuse to start: exit status 2 and no traceback; its stderr."""
     result = subprocess.run(
-        node_argv(package, name, params),
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
+        argv, env=isolated_env(), capture_output=True, text=True, timeout=60, check=False
     )
     assert result.returncode == 2, result.stderr
-    assert named in result.stderr
     assert "Traceback" not in result.stderr
+    return result.stderr
 
 
 @pytest.mark.parametrize(
@@ -208,17 +208,8 @@ def without_fifo() -> list[str]:
 @pytest.mark.parametrize("node", FIFO_NODES)
 def test_refused_sched_priority_stops_the_node_with_the_reason(node, tmp_path):
     package, name, params = nodes(tmp_path)[node]
-    result = subprocess.run(
-        [*without_fifo(), *node_argv(package, name, {**params, "sched_priority": 7})],
-        env=isolated_env(),
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert result.returncode == 2, result.stderr
-    assert "sched_priority = 7: SCHED_FIFO refused" in result.stderr
-    assert "Traceback" not in result.stderr
+    argv = [*without_fifo(), *node_argv(package, name, {**params, "sched_priority": 7})]
+    assert "sched_priority = 7: SCHED_FIFO refused" in refusal(argv)
 
 
 @pytest.mark.parametrize(
