@@ -39,7 +39,11 @@ def ping(count: int) -> None:
     node = rclpy.create_node("ping")
     pub = node.create_publisher(Float64, "ping", QOS)
     got: list[float] = []
-    node.create_subscription(Float64, "pong", lambda m: got.append(m.data), QOS)
+
+    def on_pong(msg: Float64) -> None:
+        got.append(msg.data)
+
+    node.create_subscription(Float64, "pong", on_pong, QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     while pub.get_subscription_count() < 1 or node.count_publishers("pong") < 1:

@@ -7,5 +7,5 @@ bash scripts/setup.sh
 # shellcheck disable=SC1091
 source env.sh
 ruff check .
-mypy --no-incremental --no-error-summary ros2_ws/src/rail_abs_controller/rail_abs_controller ros2_ws/src/rail_abs_sim/rail_abs_sim
+mypy --no-incremental --no-error-summary ros2_ws/src/rail_abs_controller/rail_abs_controller ros2_ws/src/rail_abs_sim/rail_abs_sim bench
 python -m pytest "$@"
