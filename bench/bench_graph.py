@@ -17,10 +17,10 @@ Prints, each measured in this run:
    receiving its command, from rail/sim/timing) and the deadline misses.
 
 Items 1, 2 and 4 are measured twice: with the default scheduler, and with the plant and the
-controller at SCHED_FIFO (`run_scenario --sched-priority`, --sched-priority here, 10 by
-default; 0 skips it). The FIFO runs are set against ping-pongs with the default scheduler and
-at that priority (both ends), and their ratio against the faster of the two: FIFO slows a bare
-ping-pong on this machine, so the default one is the stricter baseline.
+controller at SCHED_FIFO and the recorder one below (`run_scenario --sched-priority`,
+--sched-priority here, 10 by default; 0 skips it). The FIFO runs are set against ping-pongs
+with the default scheduler and at that priority (both ends), and their ratio is taken against
+the faster of the two: FIFO slowed a bare ping-pong here in some runs and not in others.
 """
 
 from __future__ import annotations
@@ -272,8 +272,9 @@ def main() -> None:
             print(f"SCHED_FIFO {priority}: not measured, refused here ({refusal})")
             return
         print(
-            f"plant and controller at SCHED_FIFO {priority} (--sched-priority {priority}); "
-            "ping-pongs with the default scheduler and at that priority, both ends:"
+            f"plant and controller at SCHED_FIFO {priority}, recorder one below "
+            f"(--sched-priority {priority}); ping-pongs with the default scheduler and at "
+            "that priority, both ends:"
         )
         _, ping_median = lockstep_report(tmp, args, compute, priority)
         realtime_report(tmp, ping_median, priority)
