@@ -130,11 +130,10 @@ class ControllerHost(Node):
         for source, (msg_type, topic) in sources.items():
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
         self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
-        priority = declare_sched_priority(self)
+        declare_sched_priority(self)
         self.get_logger().info(
             f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}, "
             f"reading {sorted({'state', *sources})} and the demand"
-            + (f", at SCHED_FIFO priority {priority}" if priority else "")
         )
 
     def _on_state(self, data: bytes) -> None:

@@ -183,10 +183,11 @@ SCHED_PRIORITY_DESCRIPTION = (
 
 
 def declare_sched_priority(node: Node) -> int:
-    """Declare `sched_priority` and apply it (use_fifo_scheduling) when it is not 0."""
+    """Declare `sched_priority` and apply it (use_fifo_scheduling) when it is not 0, saying so."""
     priority = declare_int(node, "sched_priority", 0, SCHED_PRIORITY_DESCRIPTION, 0, 99)
     if priority:
         use_fifo_scheduling(priority)
+        node.get_logger().info(f"threads at SCHED_FIFO priority {priority}")
     return priority
 
 

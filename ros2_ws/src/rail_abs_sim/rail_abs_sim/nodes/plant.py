@@ -35,19 +35,17 @@ from rail_abs_controller.api import OPTIONAL_INPUTS
 from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
-    SCHED_PRIORITY_DESCRIPTION,
     MessageLoop,
     PackedPublisher,
     declare_bool,
     declare_float,
-    declare_int,
+    declare_sched_priority,
     declare_str,
     demand_holds,
     run_node,
     stamp_ns,
     take_newest,
 )
-from rail_abs_controller.scheduling import use_fifo_scheduling
 from rail_abs_msgs.msg import (
     AxleSpeed,
     BrakeCommand,
@@ -116,7 +114,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         stay_after_end=declare_bool(
             node, "stay_after_end", False, "after the end status, keep running until SIGINT"
         ),
-        sched_priority=declare_int(node, "sched_priority", 0, SCHED_PRIORITY_DESCRIPTION, 0, 99),
+        sched_priority=declare_sched_priority(node),  # applied at once, DDS threads included
         supervision=SupervisionParams(
             command_timeout=f(node, "command_timeout", 0.1,
                               "age at which a command is stale (s)", 1e-6, 60.0),
@@ -188,9 +186,6 @@ class PlantNode(Node):
             for topic in (topics.TRUTH, topics.SENSORS, topics.BRAKE_STATUS, topics.CLOCK,
                           topics.TIMING)
         }  # fmt: skip
-        if params.sched_priority:
-            use_fifo_scheduling(params.sched_priority)
-            self.get_logger().info(f"threads at SCHED_FIFO priority {params.sched_priority}")
 
     # ---------------------------------------------------------------- callbacks store
 

@@ -84,8 +84,7 @@ class Recorder(Node):
         )
         if niceness:
             os.nice(niceness)  # on Linux: this thread only (tests/graph/test_executables.py)
-        if priority := declare_sched_priority(self):
-            self.get_logger().info(f"threads at SCHED_FIFO priority {priority}")
+        declare_sched_priority(self)
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)
