@@ -15,8 +15,7 @@ import yaml
 
 from rail_abs_sim.analysis.synthetic import write_synthetic_bag
 from rail_abs_sim.bag import read_bag
-from rail_abs_sim.runner import fifo_refusal
-from support.graph_run import SCENARIOS
+from support.graph_run import SCENARIOS, fifo_or_skip
 from support.ros_env import executable, isolated_env
 
 pytestmark = pytest.mark.graph
@@ -177,9 +176,7 @@ FIFO_NODES = ["plant", "controller_host", "recorder"]  # what --sched-priority s
 @pytest.mark.parametrize("node", FIFO_NODES)
 def test_sched_priority_puts_every_thread_on_fifo(node, tmp_path):
     """Its DDS threads too: the one that receives the command is on the cycle's path."""
-    refusal = fifo_refusal(7)
-    if refusal is not None:
-        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
+    fifo_or_skip(7)
     package, name, params = nodes(tmp_path)[node]
     log = tmp_path / "node.log"
     process = start(node_argv(package, name, {**params, "sched_priority": 7}), log, STARTED[node])

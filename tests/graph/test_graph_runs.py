@@ -20,13 +20,13 @@ from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
-from rail_abs_sim.runner import fifo_refusal
 from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
 from support.graph_run import (
     GRAPH_DT,
     SCENARIOS,
     disturb_mid_run,
     explain,
+    fifo_or_skip,
     kill,
     pid_of,
     replay_graph,
@@ -171,14 +171,6 @@ def test_without_lookahead_the_graph_is_the_in_process_run_to_the_bit(tmp_path):
     result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT))
     assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
     _assert_truth_is_the_in_process_run(tmp_path / "run" / "bag", scenario)
-
-
-def fifo_or_skip(priority: int = 10) -> tuple[str, ...]:
-    """The runner arguments for SCHED_FIFO at priority; a skip where the system refuses it."""
-    refusal = fifo_refusal(priority)
-    if refusal is not None:
-        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
-    return ("--sched-priority", str(priority))
 
 
 SCHEDULERS = ["default", "fifo"]  # at FIFO the recorder runs below plant and controller

@@ -10,6 +10,9 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
+
+from rail_abs_sim.runner import fifo_refusal
 from support.ros_env import REPO, executable, isolated_env
 
 SCENARIOS = REPO / "ros2_ws" / "src" / "rail_abs_sim" / "scenarios"
@@ -114,3 +117,11 @@ def disturb_mid_run(out: Path, t_sim: float, disturb, *extra: str) -> tuple[int,
         if runner.poll() is None:
             runner.kill()  # its nodes die with it (setpriv --pdeathsig)
     return runner.returncode, stderr
+
+
+def fifo_or_skip(priority: int = 10) -> tuple[str, ...]:
+    """The runner arguments for SCHED_FIFO at priority; a skip where the system refuses it."""
+    refusal = fifo_refusal(priority)
+    if refusal is not None:
+        pytest.skip(f"SCHED_FIFO refused for this user: {refusal}")
+    return ("--sched-priority", str(priority))
