@@ -72,7 +72,8 @@ install_venv() {
 
 build_workspace() {
   local want
-  want=$( (cd "$WS/src" && find . -type f -not -name '*.pyc' -not -path '*/__pycache__/*' | LC_ALL=C sort | xargs sha256sum) | sha256sum | cut -d' ' -f1)
+  # RAIL_ABS_PURE_PYTHON=1 builds the model without mypyc (rail_abs_sim/setup.py): part of the key
+  want=$( (cd "$WS/src" && find . -type f -not -name '*.pyc' -not -path '*/__pycache__/*' | LC_ALL=C sort | xargs sha256sum; echo "pure=${RAIL_ABS_PURE_PYTHON:-}") | sha256sum | cut -d' ' -f1)
   if stamp_ok build "$want" && [ -f "$WS/install/setup.bash" ]; then return 0; fi
   say "building the workspace with colcon"
   (

@@ -1,8 +1,67 @@
+import os
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
 
+try:
+    from mypyc.build import mypycify
+except ImportError:  # e.g. a ROS install without mypy: the model stays pure Python
+    mypycify = None
+
 PACKAGE = "rail_abs_sim"
+# The model's step loop, compiled with mypyc from these same sources: the results are the same to
+# the bit (tests/model/test_compiled.py), about three times faster. The .py files are installed
+# alongside; RAIL_ABS_PURE_PYTHON=1 builds without compiling.
+COMPILED = [
+    "adhesion",
+    "brake",
+    "contact",
+    "creepage",
+    "lateral",
+    "normal",
+    "plant",
+    "sensors",
+    "track",
+]
+
+
+BUILDING = any(
+    cmd in sys.argv for cmd in ("build", "build_ext", "install", "bdist_wheel", "develop")
+)
+
+
+def build_base() -> str:
+    """setup.py's --build-base (colcon gives one under ros2_ws/build), else ./build."""
+    for i, arg in enumerate(sys.argv):
+        if arg == "--build-base" and i + 1 < len(sys.argv):
+            return sys.argv[i + 1]
+        if arg.startswith("--build-base="):
+            return arg.split("=", 1)[1]
+    return "build"
+
+
+def compiled_model() -> list:
+    if not BUILDING:  # colcon's metadata probe, egg_info: no compiler run, nothing on stdout
+        return []
+    if os.environ.get("RAIL_ABS_PURE_PYTHON") == "1":
+        print("rail_abs_sim: RAIL_ABS_PURE_PYTHON=1, the model stays pure Python", file=sys.stderr)
+        return []
+    if mypycify is None:
+        print(
+            "rail_abs_sim: WARNING: mypyc (pip install mypy) not found; the model stays pure "
+            "Python: the same results, about three times slower",
+            file=sys.stderr,
+        )
+        return []
+    base = os.path.abspath(build_base())
+    os.environ.setdefault("MYPY_CACHE_DIR", os.path.join(base, "mypy_cache"))
+    return mypycify(
+        ["--config-file", "setup.cfg"] + [f"{PACKAGE}/model/{name}.py" for name in COMPILED],
+        target_dir=os.path.join(base, "mypyc"),
+        group_name=f"{PACKAGE}_model",
+    )
+
 
 setup(
     name=PACKAGE,
@@ -14,8 +73,9 @@ setup(
         (f"share/{PACKAGE}/scenarios", glob("scenarios/*.yaml")),
         (f"share/{PACKAGE}/config", glob("config/*.xml")),
     ],
+    ext_modules=compiled_model(),
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="rail-abs developers",
     maintainer_email="dev@rail-abs.example.org",
     description="Wheelset braking plant, driver, recorder, player and runner for rail-abs.",

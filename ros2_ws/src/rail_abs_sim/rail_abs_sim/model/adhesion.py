@@ -81,7 +81,7 @@ class AdhesionMap:
     ) -> None:
         self.conditions = dict(CONDITIONS)
         self.conditions.update(conditions or {})
-        for name in (base, *(p.condition for p in (*along_track, *in_time))):
+        for name in [base] + [p.condition for p in (*along_track, *in_time)]:
             if name not in self.conditions:
                 raise ParameterError(
                     "adhesion.condition", name, f"one of {sorted(self.conditions)}"

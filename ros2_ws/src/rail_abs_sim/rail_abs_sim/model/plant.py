@@ -240,9 +240,7 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
         transfers = load_transfers(p, total_fx)
         forces = []
         for i in range(n):
-            y, yd, psi, psid, wl, wr, _pc = (
-                float(v) for v in x[2 + N_STATE * i : 2 + N_STATE * (i + 1)]
-            )
+            y, yd, psi, psid, wl, wr, _pc = x[2 + N_STATE * i : 2 + N_STATE * (i + 1)].tolist()
             forces.append(
                 wheelset_forces(p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, transfers[i])
             )
@@ -253,7 +251,7 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
     dx[1] = V_dot if (V > 0.0 or V_dot > 0.0) else 0.0  # eqs (20)-(21) restated
     for i, f in enumerate(forces):
         base = 2 + N_STATE * i
-        y, yd, psi, psid, wl, wr, pc = (float(v) for v in x[base : base + N_STATE])
+        y, yd, psi, psid, wl, wr, pc = x[base : base + N_STATE].tolist()
         t_brake = pc * p.brake_gain  # eq (24)
         tq_l, tq_r = spin_torque(f)
         if p.solid_axle:  # eqs (22)-(23) summed over the axle

@@ -24,7 +24,7 @@ import sys
 import time
 from array import array
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from builtin_interfaces.msg import Time
@@ -57,12 +57,15 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 from rail_abs_sim import topics
-from rail_abs_sim.model.plant import Plant, PlantOutput, TruthSample
+from rail_abs_sim.model.plant import Plant, PlantOutput
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
-_TRUTH_ARRAYS = tuple(f.name for f in fields(TruthSample) if f.type == "tuple[float, ...]")
-_TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
+# TruthSample's fields are named like TruthState's (the annotations do not tell: mypyc evaluates
+# them, CPython keeps them as strings)
+_TRUTH_KINDS = TruthState.get_fields_and_field_types()
+_TRUTH_ARRAYS = tuple(name for name, kind in _TRUTH_KINDS.items() if kind == "sequence<double>")
+_TRUTH_SCALARS = tuple(name for name, kind in _TRUTH_KINDS.items() if kind == "double")
 
 
 @dataclass(frozen=True)
