@@ -16,6 +16,7 @@ import json
 import os
 import sys
 import time
+from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -23,6 +24,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LOST_AFTER = 10.0  # s
 
 
 def pong() -> None:
@@ -38,27 +40,43 @@ def pong() -> None:
 def ping(count: int) -> None:
     node = rclpy.create_node("ping")
     pub = node.create_publisher(Float64, "ping", QOS)
-    got: list[float] = []
+    got: set[float] = set()
 
     def on_pong(msg: Float64) -> None:
-        got.append(msg.data)
+        got.add(msg.data)
 
     node.create_subscription(Float64, "pong", on_pong, QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    while pub.get_subscription_count() < 1 or node.count_publishers("pong") < 1:
-        executor.spin_once(timeout_sec=0.05)
-    time.sleep(0.5)
+    handshake(pub, executor, got)
     times = []
     for i in range(count + 50):
         msg = Float64(data=float(i))
         start = time.perf_counter()
         pub.publish(msg)
-        while len(got) <= i:
-            executor.spin_once(timeout_sec=1.0)
+        deadline = start + LOST_AFTER
+        while float(i) not in got:
+            executor.spin_once(timeout_sec=0.1)
+            if time.perf_counter() > deadline:
+                raise SystemExit(f"ping {i}: no pong within {LOST_AFTER} s (reliable QoS)")
         if i >= 50:  # warm-up excluded
             times.append(time.perf_counter() - start)
     print(json.dumps(times))
+
+
+def handshake(pub: Any, executor: SingleThreadedExecutor, got: set[float]) -> None:
+    """Ping with negative numbers until one comes back: both directions are matched then (a
+    message published before its reader matched is dropped, and would be waited for forever)."""
+    deadline = time.monotonic() + LOST_AFTER
+    n = 0
+    while not got:
+        if time.monotonic() > deadline:
+            raise SystemExit(f"no pong within {LOST_AFTER} s: is `pingpong.py pong` running?")
+        n += 1
+        pub.publish(Float64(data=-float(n)))
+        executor.spin_once(timeout_sec=0.1)
+    time.sleep(0.5)  # let the discovery traffic settle
+    executor.spin_once(timeout_sec=0.0)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@ driver's demand where the demand in force does not cover t_k (BrakeDemand.msg). 
 turns them into valve commands, and the model advances one period to t_{k+1}. Where the valve's
 dead time is a period or more, that command reaches the cylinder only after t_{k+1}: in lock-step
 the plant then integrates the period while the command is in flight, and queues the command when
-it comes (Plant.lookahead). Results do not depend on machine load. Real-time mode paces the steps
+it comes (Plant.lookahead); the truth state and sensors of t_{k+1} go out as soon as it has come,
+the supervision and the rest of the outputs after them. Results do not depend on machine load. Real-time mode paces the steps
 by the wall clock and uses the latest command, measuring latency and deadline misses
 (rail/sim/timing).
 
@@ -57,8 +58,9 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 from rail_abs_sim import topics
-from rail_abs_sim.model.plant import Plant, PlantOutput
+from rail_abs_sim.model.plant import Plant, PlantOutput, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
+from rail_abs_sim.model.sensors import AxleSpeedSample
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 # TruthSample's fields are named like TruthState's (the annotations do not tell: mypyc evaluates
@@ -221,17 +223,21 @@ class PlantNode(Node):
         self._packed[topic].publish(build, lambda layout: layout.values_from(source, sec, nanosec))
         self._published[topic] += 1
 
-    def publish_outputs(self, out: PlantOutput, demand_pressure: float) -> None:
-        """Step k's messages. The truth state goes first: the driver answers it at once, while
-        the plant publishes the rest, which the controller joins with it by stamp."""
-        t_ns = out.k * self.dt_ns  # messages, and their stamps, are built only when not packed
-        self._sent_wall[out.k] = time.monotonic()
+    def publish_state(self, step: int, truth: TruthSample, sensors: AxleSpeedSample) -> None:
+        """Step k's truth state, then its sensors: what the controller answers. The truth goes
+        first: the driver answers it at once, the controller joins the rest with it by stamp."""
+        t_ns = step * self.dt_ns  # messages, and their stamps, are built only when not packed
+        self._sent_wall[step] = time.monotonic()
+        self._publish_packed(topics.TRUTH, t_ns, truth, lambda: truth_message(truth, _stamp(t_ns)))
         self._publish_packed(
-            topics.TRUTH, t_ns, out.truth, lambda: truth_message(out, _stamp(t_ns))
+            topics.SENSORS, t_ns, sensors, lambda: sensors_message(sensors, _stamp(t_ns))
         )
-        self._publish_packed(
-            topics.SENSORS, t_ns, out.sensors, lambda: sensors_message(out, _stamp(t_ns))
-        )
+
+    def publish_outputs(self, out: PlantOutput, demand_pressure: float, state_sent: bool) -> None:
+        """Step k's messages; state_sent: its truth state and sensors are out already."""
+        if not state_sent:
+            self.publish_state(out.k, out.truth, out.sensors)
+        t_ns = out.k * self.dt_ns
         self._publish_brake(out, t_ns, demand_pressure)
         self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=_stamp(t_ns)))
 
@@ -405,8 +411,9 @@ class PlantNode(Node):
         next_tick = time.monotonic()
         next_progress = 0.0
         timing: tuple[int, bool] | None = None  # published after the next step's outputs
+        state_sent = False  # the next state's truth and sensors went out with the command
         while True:
-            self.publish_outputs(out, self._demand_pressure)
+            self.publish_outputs(out, self._demand_pressure, state_sent)
             if timing is not None:
                 self.publish_timing(*timing)
             if out.t >= next_progress - 1e-12:
@@ -414,9 +421,12 @@ class PlantNode(Node):
                 next_progress += self.params.progress_period or math.inf
             end = self.end_reason(out)
             if self.params.mode == "lockstep":
-                if end is None and self.model.lookahead:
+                state_sent = end is None and self.model.lookahead
+                if state_sent:
                     self.compute_ahead()
                 self.wait_for_answer(loop, out)
+                if state_sent:  # at once: the supervision and the rest follow while it travels
+                    self.publish_state(out.k + 1, self.model.truth(), self.model.sensor_sample)
             else:
                 next_tick += period
                 self.spin_until(loop, next_tick)
@@ -438,9 +448,11 @@ class PlantNode(Node):
     def compute_ahead(self) -> None:
         """Lock-step: the next period and its truth state, while step k's command is in flight.
         With a dead time of a period or more that command reaches the cylinder later
-        (Plant.lookahead), so the results are the same to the bit and the wait is shorter.
-        Real time does not: the latency it measures would then include this compute, since the
-        command is taken only after it."""
+        (Plant.lookahead), so the results are the same to the bit and the wait is shorter. For
+        the same reason the next truth state and sensors go out as soon as the command is in,
+        before the supervision and the step that queues the command. Real time does neither:
+        the latency it measures would then include this compute, since the command is taken
+        only after it."""
         self.model.advance_ahead()
         self.model.truth()
 
@@ -523,8 +535,7 @@ class _BrakeFields:
         return msg
 
 
-def truth_message(out: PlantOutput, stamp: Any) -> TruthState:
-    truth = out.truth
+def truth_message(truth: TruthSample, stamp: Any) -> TruthState:
     msg = TruthState()
     msg.header.stamp = stamp
     msg.header.frame_id = "track"
@@ -536,8 +547,7 @@ def truth_message(out: PlantOutput, stamp: Any) -> TruthState:
     return msg
 
 
-def sensors_message(out: PlantOutput, stamp: Any) -> AxleSpeed:
-    sample = out.sensors
+def sensors_message(sample: AxleSpeedSample, stamp: Any) -> AxleSpeed:
     msg = AxleSpeed()
     msg.header.stamp = stamp
     msg.header.frame_id = "track"
