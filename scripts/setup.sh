@@ -76,6 +76,12 @@ build_workspace() {
   want=$( (cd "$WS/src" && find . -type f -not -name '*.pyc' -not -path '*/__pycache__/*' | LC_ALL=C sort | xargs sha256sum; echo "pure=${RAIL_ABS_PURE_PYTHON:-}") | sha256sum | cut -d' ' -f1)
   if stamp_ok build "$want" && [ -f "$WS/install/setup.bash" ]; then return 0; fi
   say "building the workspace with colcon"
+  if [ "${RAIL_ABS_PURE_PYTHON:-}" = 1 ]; then
+    # colcon leaves installed files in place: an earlier build's compiled model would shadow the
+    # .py files
+    rm -rf "$WS/build/rail_abs_sim"
+    [ -d "$WS/install/rail_abs_sim" ] && find "$WS/install/rail_abs_sim" -name '*.so' -delete
+  fi
   (
     # shellcheck disable=SC1091
     source "$ROOT/scripts/venv_env.sh"

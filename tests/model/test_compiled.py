@@ -81,16 +81,16 @@ def _digest(case: tuple, source_first: bool) -> dict:
     return json.loads(proc.stdout)
 
 
-def test_the_installed_model_modules_are_compiled():
-    if os.environ.get("RAIL_ABS_PURE_PYTHON") == "1":
-        pytest.skip("built with RAIL_ABS_PURE_PYTHON=1: the model is pure Python by request")
+def test_the_installed_model_is_built_as_asked():
+    """Compiled, unless built with RAIL_ABS_PURE_PYTHON=1; then no compiled module is left over."""
+    pure = os.environ.get("RAIL_ABS_PURE_PYTHON") == "1"
     names = _compiled_modules()
     assert "plant" in names
     for name in names:
         module = importlib.import_module(f"rail_abs_sim.model.{name}")
         assert module.__file__ is not None
-        assert module.__file__.endswith(tuple(EXTENSION_SUFFIXES)), module.__file__
         assert not module.__file__.startswith(str(SOURCE)), module.__file__
+        assert module.__file__.endswith(tuple(EXTENSION_SUFFIXES)) != pure, module.__file__
 
 
 def test_the_source_tree_holds_no_compiled_module():
@@ -101,13 +101,13 @@ def test_the_source_tree_holds_no_compiled_module():
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES.values(), ids=CASES.keys())
 def test_the_compiled_model_gives_its_source_s_results_to_the_bit(case):
-    compiled = _digest(case, source_first=False)
+    installed = _digest(case, source_first=False)
     source = _digest(case, source_first=True)
     assert source["module"].endswith("plant.py"), source["module"]
     assert source["module"].startswith(str(SOURCE)), source["module"]
     if os.environ.get("RAIL_ABS_PURE_PYTHON") != "1":
-        assert compiled["module"].endswith(tuple(EXTENSION_SUFFIXES)), compiled["module"]
-    print(f"{case[0]}: {compiled['distance']:.6f} m, {compiled['arrays']} arrays compared")
-    assert compiled["arrays"] > 10
-    assert compiled["digest"] == source["digest"]
-    assert compiled["distance"] == source["distance"]
+        assert installed["module"].endswith(tuple(EXTENSION_SUFFIXES)), installed["module"]
+    print(f"{case[0]}: {installed['distance']:.6f} m, {installed['arrays']} arrays compared")
+    assert installed["arrays"] > 10
+    assert installed["digest"] == source["digest"]
+    assert installed["distance"] == source["distance"]

@@ -7,9 +7,9 @@ turns them into valve commands, and the model advances one period to t_{k+1}. Wh
 dead time is a period or more, that command reaches the cylinder only after t_{k+1}: in lock-step
 the plant then integrates the period while the command is in flight, and queues the command when
 it comes (Plant.lookahead); the truth state and sensors of t_{k+1} go out as soon as it has come,
-the supervision and the rest of the outputs after them. Results do not depend on machine load. Real-time mode paces the steps
-by the wall clock and uses the latest command, measuring latency and deadline misses
-(rail/sim/timing).
+the supervision and the rest of the outputs after them. Results do not depend on machine load.
+Real-time mode paces the steps by the wall clock and uses the latest command, measuring latency
+and deadline misses (rail/sim/timing).
 
 The run ends when the vehicle is at rest, or at the scenario's time or distance limit. The final
 state is answered like every other, then rail/sim/status reports the end and the published counts.
