@@ -11,8 +11,8 @@ except ImportError:  # e.g. a ROS install without mypy: the model stays pure Pyt
 
 PACKAGE = "rail_abs_sim"
 # The model's step loop, compiled with mypyc from these same sources: the results are the same to
-# the bit (tests/model/test_compiled.py), about three times faster. The .py files are installed
-# alongside; RAIL_ABS_PURE_PYTHON=1 builds without compiling.
+# the bit (tests/model/test_compiled.py), a step 4-5 times faster (docs/benchmarks.md). The .py
+# files are installed alongside; RAIL_ABS_PURE_PYTHON=1 builds without compiling.
 COMPILED = [
     "adhesion",
     "brake",
@@ -50,7 +50,7 @@ def compiled_model() -> list:
     if mypycify is None:
         print(
             "rail_abs_sim: WARNING: mypyc (pip install mypy) not found; the model stays pure "
-            "Python: the same results, about three times slower",
+            "Python: the same results, several times slower",
             file=sys.stderr,
         )
         return []
