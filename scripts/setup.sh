@@ -80,7 +80,9 @@ build_workspace() {
     # colcon leaves installed files in place: an earlier build's compiled model would shadow the
     # .py files
     rm -rf "$WS/build/rail_abs_sim"
-    [ -d "$WS/install/rail_abs_sim" ] && find "$WS/install/rail_abs_sim" -name '*.so' -delete
+    if [ -d "$WS/install/rail_abs_sim" ]; then
+      find "$WS/install/rail_abs_sim" -name '*.so' -delete
+    fi
   fi
   (
     # shellcheck disable=SC1091
