@@ -5,7 +5,10 @@ Assertions read the bags the recorder wrote.
 
 from __future__ import annotations
 
+import ast
+import contextlib
 import json
+import re
 import signal
 import time
 from pathlib import Path
@@ -23,6 +26,7 @@ from rail_abs_sim.model.simulate import run as run_in_process
 from rail_abs_sim.supervision import STALE_COMMAND, supervised_valve
 from support.graph_run import (
     GRAPH_DT,
+    MID_RUN_DT,
     SCENARIOS,
     disturb_mid_run,
     explain,
@@ -174,6 +178,8 @@ def test_without_lookahead_the_graph_is_the_in_process_run_to_the_bit(tmp_path):
 
 
 SCHEDULERS = ["default", "fifo"]  # at FIFO the recorder runs below plant and controller
+# the plant log's line on SIGINT or SIGTERM, with its published counts per topic
+INTERRUPTED = re.compile(r"interrupted at step \d+: published (\{.*\})")
 
 
 def scheduler_args(scheduler: str) -> tuple[str, ...]:
@@ -214,7 +220,11 @@ def test_sigterm_to_runner_leaves_a_readable_bag(scheduler, tmp_path):
     but the one a stop may cut between two publishes, and a command answers each state."""
     out = tmp_path / "term"
     rc, stderr = disturb_mid_run(
-        out, 3.0, lambda runner: runner.send_signal(signal.SIGTERM), *scheduler_args(scheduler)
+        out,
+        3.0,
+        lambda runner: runner.send_signal(signal.SIGTERM),
+        *scheduler_args(scheduler),
+        dt=MID_RUN_DT,
     )
     assert rc == 130, stderr + explain(out)
     assert "interrupted" in stderr
@@ -225,6 +235,40 @@ def test_sigterm_to_runner_leaves_a_readable_bag(scheduler, tmp_path):
     for topic in ("/clock", "/rail/sensors/axle_speed", "/rail/brake/status", "/rail/sim/timing"):
         assert steps - 2 <= len(bag[topic]) <= steps, (topic, len(bag[topic]), steps)
     assert steps - 1 <= len(bag["/rail/brake/command"]) <= steps
+
+
+def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_path):
+    """The recorder is stopped (SIGSTOP) while the plant runs on; SIGTERM to the runner; the
+    recorder resumes a second later. The plant, stopped first, must wait for the recorder's
+    acknowledgements: the bag holds every message the plant says it published."""
+    out = tmp_path / "stalled"
+    recorder = 0
+
+    def stall_then_terminate(runner) -> None:
+        nonlocal recorder
+        recorder = pid_of(out, "recorder")
+        kill(recorder, signal.SIGSTOP)
+        time.sleep(0.3)  # the plant publishes on into the stopped reader
+        runner.send_signal(signal.SIGTERM)
+        time.sleep(1.0)
+        kill(recorder, signal.SIGCONT)
+
+    try:
+        rc, stderr = disturb_mid_run(out, 3.0, stall_then_terminate, dt=MID_RUN_DT)
+    finally:
+        if recorder:
+            with contextlib.suppress(ProcessLookupError):
+                kill(recorder, signal.SIGCONT)
+    assert rc == 130, stderr + explain(out)
+    said = INTERRUPTED.search((out / "logs" / "plant.log").read_text())
+    assert said is not None, explain(out)
+    published = ast.literal_eval(said.group(1))
+    bag = read_bag(out / "bag")
+    assert not bag.partial
+    sent = {topic.lstrip("/"): n for topic, n in published.items()}
+    recorded = {topic.lstrip("/"): len(bag[topic]) for topic in bag.topics}
+    assert sent == {topic: recorded.get(topic) for topic in sent}
+    assert published["rail/truth/state"] > 3300  # the plant ran on while the recorder stalled
 
 
 def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):
@@ -261,7 +305,7 @@ def test_real_time_mode_runs_and_measures_latency(tmp_path):
 
 def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     out = tmp_path / "dead"
-    rc, stderr = disturb_mid_run(out, 3.0, lambda _: kill(pid_of(out, "plant")))
+    rc, stderr = disturb_mid_run(out, 3.0, lambda _: kill(pid_of(out, "plant")), dt=MID_RUN_DT)
     assert rc == 1, stderr + explain(out)
     assert "'plant': -9" in stderr
     bag = read_bag(out / "bag")
@@ -271,7 +315,7 @@ def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
 
 def test_no_node_outlives_a_killed_runner(tmp_path):
     out = tmp_path / "orphans"
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT))
+    runner = start_graph("paper.yaml", out, "--dt", str(MID_RUN_DT))
     wait_for_sim_time(out, 2.0)
     pids = json.loads((out / "pids.json").read_text())
     runner.kill()  # SIGKILL: the runner can do nothing; the kernel tells the nodes

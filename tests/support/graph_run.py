@@ -17,6 +17,9 @@ from support.ros_env import REPO, executable, isolated_env
 
 SCENARIOS = REPO / "ros2_ws" / "src" / "rail_abs_sim" / "scenarios"
 GRAPH_DT = 0.01  # the graph runs the paper's stop at 100 Hz control (s)
+# Where a signal must land before the end (s): at 100 Hz and FIFO the stop's last 10 s take about
+# 0.3 s of wall time, which a signal sent on the log's progress line can miss; at 1 kHz, seconds.
+MID_RUN_DT = 0.001
 PROGRESS = re.compile(r"^progress: t=\s*([0-9.]+) s", re.MULTILINE)
 
 
@@ -105,10 +108,13 @@ def explain(out: Path, lines: int = 15) -> str:
     return "\n".join(parts)
 
 
-def disturb_mid_run(out: Path, t_sim: float, disturb, *extra: str) -> tuple[int, str]:
-    """Run the paper's stop (extra: more runner arguments), call disturb(runner) once the plant
-    is at t_sim, and let the run end: (runner's exit status, its stderr)."""
-    runner = start_graph("paper.yaml", out, "--dt", str(GRAPH_DT), *extra)
+def disturb_mid_run(
+    out: Path, t_sim: float, disturb, *extra: str, dt: float = GRAPH_DT
+) -> tuple[int, str]:
+    """Run the paper's stop at control period dt (extra: more runner arguments), call
+    disturb(runner) once the plant is at t_sim, and let the run end: (runner's exit status, its
+    stderr)."""
+    runner = start_graph("paper.yaml", out, "--dt", str(dt), *extra)
     try:
         wait_for_sim_time(out, t_sim)
         disturb(runner)

@@ -21,6 +21,7 @@ model's output through the layout that message gave (rail_abs_controller.ros.Pac
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 from array import array
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -63,6 +65,7 @@ from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
+DELIVERY_TIMEOUT = 10.0  # longest wait of an interrupted plant for its readers (s)
 # TruthSample's fields are named like TruthState's (the annotations do not tell: mypyc evaluates
 # them, CPython keeps them as strings)
 _TRUTH_KINDS = TruthState.get_fields_and_field_types()
@@ -168,6 +171,7 @@ class PlantNode(Node):
         self._demand: BrakeDemand | None = None  # the demand in force
         self._demand_pressure = 0.0
         self._missed = False
+        self._signal: int | None = None  # SIGINT or SIGTERM received (run)
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
         self._pubs = {
             topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, LOSSLESS_QOS),
@@ -326,9 +330,11 @@ class PlantNode(Node):
         """Wait until driver, controller and recorder are connected; False on timeout."""
         deadline = time.monotonic() + self.params.start_timeout
         while time.monotonic() < deadline:
+            self.check_signal()
             if self._graph_ready():
                 settle = time.monotonic() + self.params.settle_time
                 while time.monotonic() < settle:
+                    self.check_signal()
                     loop.spin_once(timeout_sec=0.01)
                 return True
             loop.spin_once(timeout_sec=0.05)
@@ -380,6 +386,7 @@ class PlantNode(Node):
         deadline = time.monotonic() + self.params.answer_timeout
         missed_before = self._missed
         while not self._answered(out, wait_for_command=not self._missed):
+            self.check_signal()
             if time.monotonic() >= deadline:
                 loop.spin_once(timeout_sec=0.0)
                 break
@@ -400,6 +407,40 @@ class PlantNode(Node):
         return waiting_for_command and self.count_publishers(topics.COMMAND) == 0
 
     def run(self, loop: MessageLoop) -> None:
+        """The run, until its end or SIGINT or SIGTERM. A signal is taken where the plant waits
+        or starts a step (check_signal), so that it never cuts a publish from its count; the
+        plant then exits once its readers have acknowledged what it published."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+        try:
+            self._run(loop)
+        except KeyboardInterrupt:
+            self.deliver_published()
+            raise
+
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        self._signal = signum
+
+    def check_signal(self) -> None:
+        """KeyboardInterrupt once SIGINT or SIGTERM has come (run_node reports it, exit 0)."""
+        if self._signal is not None:
+            raise KeyboardInterrupt
+
+    def deliver_published(self) -> None:
+        """Wait, DELIVERY_TIMEOUT s at most, until every reader has acknowledged every message.
+        An exiting process takes its unacknowledged messages along, and a recorder a few steps
+        behind (at FIFO, below the plant and the controller) would lose them."""
+        deadline = time.monotonic() + DELIVERY_TIMEOUT
+        for pub in self._pubs.values():
+            left = Duration(seconds=max(deadline - time.monotonic(), 0.0))
+            if not pub.wait_for_all_acked(left):
+                self.get_logger().warning(
+                    f"{pub.topic_name}: not acknowledged by every reader within "
+                    f"{DELIVERY_TIMEOUT} s of the interruption"
+                )
+        self.get_logger().info(f"interrupted at step {self.model.k}: published {self._published}")
+
+    def _run(self, loop: MessageLoop) -> None:
         self.get_logger().info("waiting for the graph to connect")
         if not self.wait_for_graph(loop):
             self.fail(f"graph did not connect within {self.params.start_timeout} s")
@@ -416,6 +457,7 @@ class PlantNode(Node):
             self.publish_outputs(out, self._demand_pressure, state_sent)
             if timing is not None:
                 self.publish_timing(*timing)
+            self.check_signal()  # between steps: every output of step k is out
             if out.t >= next_progress - 1e-12:
                 self.progress(out)
                 next_progress += self.params.progress_period or math.inf
@@ -443,7 +485,8 @@ class PlantNode(Node):
         if self.params.stay_after_end:
             # an exiting process takes its unacknowledged messages along, and a slow recorder
             # would lose them: serve until SIGINT instead (the runner sends it once the bag is done)
-            loop.spin_until(lambda: False)
+            loop.spin_until(lambda: self._signal is not None)
+            self.check_signal()
 
     def compute_ahead(self) -> None:
         """Lock-step: the next period and its truth state, while step k's command is in flight.
@@ -459,6 +502,7 @@ class PlantNode(Node):
     def spin_until(self, loop: MessageLoop, tick: float) -> None:
         """Real time: process callbacks until the wall tick."""
         while (remaining := tick - time.monotonic()) > 0.0:
+            self.check_signal()
             loop.spin_once(timeout_sec=remaining)
         loop.spin_once(timeout_sec=0.0)
 
@@ -574,8 +618,9 @@ def _stamp(t_ns: int) -> Time:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """`ros2 run rail_abs_sim plant --ros-args -p scenario:=<file>`."""
-    return run_node(PlantNode, PlantNode.run, args)
+    """`ros2 run rail_abs_sim plant --ros-args -p scenario:=<file>`. The plant handles SIGINT
+    and SIGTERM itself (PlantNode.run), so that its context outlives the interruption."""
+    return run_node(PlantNode, PlantNode.run, args, own_signals=True)
 
 
 if __name__ == "__main__":
