@@ -134,6 +134,16 @@ def _say(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
+def note_stop_signals() -> list[int]:
+    """For a node run with own_signals: SIGINT and SIGTERM from now on only append their number
+    to the list returned, and the node stops where it chooses (a recorder drains its queues, a
+    plant finishes its step)."""
+    received: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: received.append(signum))
+    return received
+
+
 def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """run_node for nodes that only answer messages: until SIGINT, SIGTERM or `node.done`."""
 

@@ -21,7 +21,6 @@ model's output through the layout that message gave (rail_abs_controller.ros.Pac
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
 from array import array
@@ -45,6 +44,7 @@ from rail_abs_controller.ros import (
     declare_sched_priority,
     declare_str,
     demand_holds,
+    note_stop_signals,
     run_node,
     stamp_ns,
     take_newest,
@@ -171,7 +171,7 @@ class PlantNode(Node):
         self._demand: BrakeDemand | None = None  # the demand in force
         self._demand_pressure = 0.0
         self._missed = False
-        self._signal: int | None = None  # SIGINT or SIGTERM received (run)
+        self._signals: list[int] = []  # SIGINT and SIGTERM received (run)
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
         self._pubs = {
             topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, LOSSLESS_QOS),
@@ -410,20 +410,16 @@ class PlantNode(Node):
         """The run, until its end or SIGINT or SIGTERM. A signal is taken where the plant waits
         or starts a step (check_signal), so that it never cuts a publish from its count; the
         plant then exits once its readers have acknowledged what it published."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
+        self._signals = note_stop_signals()
         try:
             self._run(loop)
         except KeyboardInterrupt:
             self.deliver_published()
             raise
 
-    def _on_signal(self, signum: int, _frame: Any) -> None:
-        self._signal = signum
-
     def check_signal(self) -> None:
         """KeyboardInterrupt once SIGINT or SIGTERM has come (run_node reports it, exit 0)."""
-        if self._signal is not None:
+        if self._signals:
             raise KeyboardInterrupt
 
     def deliver_published(self) -> None:
@@ -485,7 +481,7 @@ class PlantNode(Node):
         if self.params.stay_after_end:
             # an exiting process takes its unacknowledged messages along, and a slow recorder
             # would lose them: serve until SIGINT instead (the runner sends it once the bag is done)
-            loop.spin_until(lambda: self._signal is not None)
+            loop.spin_until(lambda: bool(self._signals))
             self.check_signal()
 
     def compute_ahead(self) -> None:

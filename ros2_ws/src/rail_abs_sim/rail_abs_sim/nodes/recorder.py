@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 import struct
 import sys
 import time
@@ -32,6 +31,7 @@ from rail_abs_controller.ros import (
     declare_int,
     declare_sched_priority,
     declare_str,
+    note_stop_signals,
     run_node,
 )
 from rail_abs_msgs.msg import BrakeCommand, ControlTiming, SimStatus
@@ -201,9 +201,7 @@ def say(text: str) -> None:
 def record(node: Recorder, loop: MessageLoop) -> None:
     """Record until the end of the run has been checked, or until SIGINT or SIGTERM; then take
     what the queues still hold into the bag before it closes."""
-    stop: list[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.append(signum))
+    stop = note_stop_signals()
     node.get_logger().info(f"recording {len(node.bag.topics)} topics into {node.bag.path}")
     while not node.done and not stop:
         loop.spin_once(0.05)
