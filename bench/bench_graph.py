@@ -165,6 +165,11 @@ def scheduler(priority: int) -> str:
     return f"SCHED_FIFO {priority}" if priority else "default scheduler"
 
 
+def sched_args(priority: int) -> tuple[str, ...]:
+    """run_scenario's arguments for a priority (0: none, the default scheduler)."""
+    return ("--sched-priority", str(priority)) if priority else ()
+
+
 def lockstep_report(
     tmp: Path, args: argparse.Namespace, compute: float, priority: int
 ) -> tuple[Path, float]:
@@ -172,7 +177,7 @@ def lockstep_report(
     (0: the default scheduler), against ping-pongs with the default scheduler and, for a FIFO
     run, at its priority too; the ratio's baseline is the faster of them. Returns the last
     run's folder and the baseline ping-pong's median."""
-    sched = ("--sched-priority", str(priority)) if priority else ()
+    sched = sched_args(priority)
     baselines = (0, priority) if priority else (0,)
     rts = {p: ping_pong(args.round_trips, 91, p) for p in baselines}
     loops, pings, run = lockstep_runs(
@@ -215,7 +220,7 @@ def lockstep_report(
 
 def realtime_report(tmp: Path, ping_median: float, priority: int) -> None:
     """Print the real-time mode's command latency and deadline misses at a priority."""
-    sched = ("--sched-priority", str(priority)) if priority else ()
+    sched = sched_args(priority)
     _, _, run = graph_run(tmp / f"realtime{priority}", "realtime", 93, *sched)
     timing = read_bag(run / "bag")["/rail/sim/timing"]
     latency = timing["latency"][np.isfinite(timing["latency"])]
