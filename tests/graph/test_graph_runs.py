@@ -180,6 +180,10 @@ def test_without_lookahead_the_graph_is_the_in_process_run_to_the_bit(tmp_path):
 SCHEDULERS = ["default", "fifo"]  # at FIFO the recorder runs below plant and controller
 # the plant log's line on SIGINT or SIGTERM, with its published counts per topic
 INTERRUPTED = re.compile(r"interrupted at step \d+: published (\{.*\})")
+# the recorder's warning on commands a dying controller took along
+TAKEN_ALONG = re.compile(
+    r"commands for (?P<count>\d+) step\(s\) from (?P<first>\d+) to (?P<last>\d+) reached the plant"
+)
 
 
 def scheduler_args(scheduler: str) -> tuple[str, ...]:
@@ -190,7 +194,11 @@ def scheduler_args(scheduler: str) -> tuple[str, ...]:
 def test_killed_controller_falls_back_to_the_driver(scheduler, tmp_path):
     out = tmp_path / "kill"
     rc, stderr = disturb_mid_run(
-        out, 4.0, lambda _: kill(pid_of(out, "controller")), *scheduler_args(scheduler)
+        out,
+        4.0,
+        lambda _: kill(pid_of(out, "controller")),
+        *scheduler_args(scheduler),
+        dt=MID_RUN_DT,
     )
     assert rc == 3, stderr + explain(out)
     assert "controller died" in stderr
@@ -269,6 +277,42 @@ def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_
     recorded = {topic.lstrip("/"): len(bag[topic]) for topic in bag.topics}
     assert sent == {topic: recorded.get(topic) for topic in sent}
     assert published["rail/truth/state"] > 3300  # the plant ran on while the recorder stalled
+
+
+def test_commands_a_killed_controller_took_along_are_named_not_lost(tmp_path):
+    """The recorder is stopped (SIGSTOP) while the controller answers on, then the controller is
+    SIGKILLed: the commands still in flight to the recorder die with it. The recorder resumes
+    and must name them as taken along by a dead sender, not fail the run as a loss; the plant's
+    brake status still records every valve command it applied."""
+    out = tmp_path / "stalled-kill"
+    recorder = 0
+
+    def stall_then_kill(_) -> None:
+        nonlocal recorder
+        recorder = pid_of(out, "recorder")
+        kill(recorder, signal.SIGSTOP)
+        time.sleep(0.3)  # the controller answers on into the stopped reader
+        kill(pid_of(out, "controller"))
+        time.sleep(0.5)
+        kill(recorder, signal.SIGCONT)
+
+    try:
+        rc, stderr = disturb_mid_run(out, 3.0, stall_then_kill, dt=MID_RUN_DT)
+    finally:
+        if recorder:
+            with contextlib.suppress(ProcessLookupError):
+                kill(recorder, signal.SIGCONT)
+    assert rc == 3, stderr + explain(out)
+    log = (out / "logs" / "recorder.log").read_text()
+    taken = TAKEN_ALONG.search(log)
+    assert taken is not None, explain(out)
+    bag = read_bag(out / "bag")
+    commands = bag["/rail/brake/command"]["answers_step"]
+    first, last = int(taken.group("first")), int(taken.group("last"))
+    assert int(taken.group("count")) == last - first + 1 > 1
+    assert commands.max() == first - 1  # the bag holds the dead writer's commands up to the gap
+    brake = bag["/rail/brake/status"]
+    assert len(brake) == len(truth(bag))  # what the plant applied, at every step
 
 
 def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):

@@ -425,7 +425,16 @@ class PlantNode(Node):
     def deliver_published(self) -> None:
         """Wait, DELIVERY_TIMEOUT s at most, until every reader has acknowledged every message.
         An exiting process takes its unacknowledged messages along, and a recorder a few steps
-        behind (at FIFO, below the plant and the controller) would lose them."""
+        behind (at FIFO, below the plant and the controller) would lose them. Nothing to wait
+        for once no reader of rail/sim/timing, which only recorders read, is left: the runner
+        stops the plant after a recorder that has closed its bag, and a dead reader (a killed
+        controller) never acknowledges."""
+        if self.count_subscribers(topics.TIMING) == 0:
+            self.get_logger().info(
+                f"interrupted at step {self.model.k}: published {self._published}; no recorder "
+                f"left to wait for"
+            )
+            return
         deadline = time.monotonic() + DELIVERY_TIMEOUT
         for pub in self._pubs.values():
             left = Duration(seconds=max(deadline - time.monotonic(), 0.0))

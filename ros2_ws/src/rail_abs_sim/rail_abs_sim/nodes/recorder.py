@@ -173,23 +173,36 @@ class Recorder(Node):
         return problems
 
     def _unrecorded_commands(self) -> list[str]:
-        """Commands the plant got that the bag lacks, except a dying controller's last one.
-
-        A controller killed while sending reaches some readers and not others; its command for
-        step k then reached the plant but never the recorder, and no answer came for step k + 1.
-        That case is reported as a warning; any other gap is a loss."""
-        gaps = sorted(self._received - self._recorded)
-        unexplained = [k for k in gaps if k + 1 not in self._missed]
-        for k in gaps:
-            if k not in unexplained:
-                self.get_logger().warning(
-                    f"command for step {k} reached the plant, not the recorder: its sender "
-                    f"stopped answering right after (it died while sending)",
-                    once=True,
-                )
+        """Commands the plant got that the bag lacks, except those a dying controller took along
+        (died_with_sender); those are a warning, any other gap is a loss."""
+        gaps = self._received - self._recorded
+        explained = died_with_sender(gaps, self._missed)
+        if explained:
+            self.get_logger().warning(
+                f"commands for {len(explained)} step(s) from {min(explained)} to "
+                f"{max(explained)} reached the plant, not the recorder: their sender stopped "
+                f"answering right after (it died with them in flight); the plant's "
+                f"rail/brake/status has the valve commands it applied"
+            )
+        unexplained = sorted(gaps - explained)
         if not unexplained:
             return []
         return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
+
+
+def died_with_sender(gaps: set[int], missed: set[int]) -> set[int]:
+    """The steps of gaps whose commands a controller took along when it died.
+
+    A controller killed while its commands travel reaches some readers and not others: a
+    recorder a few steps behind has not taken the last ones yet, and the dead writer can no
+    longer resend them. Those steps are a run of consecutive gaps that ends where the plant
+    waited in vain for the next answer (a missed step). A gap followed by an answered step is
+    not explained: the sender lived on, and a reliable reader would have had it."""
+    explained: set[int] = set()
+    for step in sorted(gaps, reverse=True):
+        if step + 1 in missed or step + 1 in explained:
+            explained.add(step)
+    return explained
 
 
 def say(text: str) -> None:
