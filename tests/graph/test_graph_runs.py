@@ -256,7 +256,7 @@ def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_
         nonlocal recorder
         recorder = pid_of(out, "recorder")
         kill(recorder, signal.SIGSTOP)
-        time.sleep(0.3)  # the plant publishes on into the stopped reader
+        wait_for_sim_time(out, 4.0)  # the plant publishes on into the stopped reader
         runner.send_signal(signal.SIGTERM)
         time.sleep(1.0)
         kill(recorder, signal.SIGCONT)
@@ -276,7 +276,7 @@ def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_
     sent = {topic.lstrip("/"): n for topic, n in published.items()}
     recorded = {topic.lstrip("/"): len(bag[topic]) for topic in bag.topics}
     assert sent == {topic: recorded.get(topic) for topic in sent}
-    assert published["rail/truth/state"] > 3300  # the plant ran on while the recorder stalled
+    assert published["rail/truth/state"] > 4000  # the plant ran on while the recorder stalled
 
 
 def test_commands_a_killed_controller_took_along_are_named_not_lost(tmp_path):
@@ -291,7 +291,7 @@ def test_commands_a_killed_controller_took_along_are_named_not_lost(tmp_path):
         nonlocal recorder
         recorder = pid_of(out, "recorder")
         kill(recorder, signal.SIGSTOP)
-        time.sleep(0.3)  # the controller answers on into the stopped reader
+        wait_for_sim_time(out, 4.0)  # the controller answers on into the stopped reader
         kill(pid_of(out, "controller"))
         time.sleep(0.5)
         kill(recorder, signal.SIGCONT)
