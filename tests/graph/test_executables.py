@@ -122,30 +122,50 @@ def refusal(argv: list[str]) -> str:
     return result.stderr
 
 
+STOP_SIGNALS = [signal.SIGINT, signal.SIGTERM]
+
+
+@pytest.mark.parametrize("sig", STOP_SIGNALS, ids=lambda s: s.name)
 @pytest.mark.parametrize(
     ("delay", "said"), [(5.0, "interrupted while starting"), (0.0, "interrupted")]
 )
-def test_sigint_while_starting_or_running_exits_0(delay, said, tmp_path):
-    """run_node, which every node uses: a SIGINT inside the node's constructor or in its loop
-    ends the process with exit 0 and a line on stderr, never a traceback."""
-    script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
-    process = subprocess.Popen(
-        [sys.executable, str(script), str(delay)],
-        env=isolated_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+def test_a_stop_signal_while_starting_or_running_exits_0(delay, said, sig):
+    """run_node, which every node uses: SIGINT or SIGTERM inside the node's constructor or in its
+    loop ends the process with exit 0 and a line on stderr, never a traceback."""
+    process = start_slow_node(delay)
     assert process.stdout is not None
     marker = "constructing" if delay else "constructed"
     while (line := process.stdout.readline()) and marker not in line:
         pass
     time.sleep(0.3)  # inside the constructor's sleep, or in the loop
-    process.send_signal(signal.SIGINT)
+    process.send_signal(sig)
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 0, stderr
     assert said in stderr
     assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("sig", STOP_SIGNALS, ids=lambda s: s.name)
+def test_a_stop_signal_while_the_executor_starts_exits_0(sig):
+    """The signal lands between the constructor and the body, inside the executor's
+    construction: a traceback from rclpy's Executor.__del__, or an RCLError and exit 1 where
+    rclpy's handler had shut the context down, before run_node held the signals back there."""
+    process = start_slow_node(0.0, sig.name)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 0, stderr
+    assert "interrupted while starting" in stderr
+    assert "Traceback" not in stderr
+
+
+def start_slow_node(delay: float, *extra: str) -> subprocess.Popen[str]:
+    script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
+    return subprocess.Popen(
+        [sys.executable, str(script), str(delay), *extra],
+        env=isolated_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):

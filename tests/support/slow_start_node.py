@@ -1,17 +1,23 @@
 """A node for the signal tests: run_node with a constructor that announces itself, then takes
-`delay` s, so that a SIGINT lands inside make_node; the body spins until SIGINT.
+`delay` s, so that a signal can land inside make_node; the body spins until a signal.
 
-    python slow_start_node.py <delay>
+    python slow_start_node.py <delay> [<signal name>]
+
+With a signal name the process sends itself that signal as run_node starts the node's
+executor: the window between the constructor and the body.
 """
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 import time
 
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from rail_abs_controller.ros import run_node
+from rail_abs_controller import ros
 
 
 def make_node(delay: float) -> Node:
@@ -22,6 +28,21 @@ def make_node(delay: float) -> Node:
     return node
 
 
+def signalled_executor(signum: int) -> type[SingleThreadedExecutor]:
+    class SignalledExecutor(SingleThreadedExecutor):
+        def __init__(self) -> None:
+            os.kill(os.getpid(), signum)  # before rclpy's Executor.__init__ has run
+            super().__init__()
+
+    return SignalledExecutor
+
+
+def spin(_node: Node, loop: ros.MessageLoop) -> None:
+    loop.spin_until(lambda: False)
+
+
 if __name__ == "__main__":
     delay = float(sys.argv[1])
-    sys.exit(run_node(lambda: make_node(delay), lambda _node, loop: loop.spin_until(lambda: False)))
+    if len(sys.argv) > 2:
+        ros.SingleThreadedExecutor = signalled_executor(signal.Signals[sys.argv[2]])  # type: ignore[misc]
+    sys.exit(ros.run_node(lambda: make_node(delay), spin))

@@ -21,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import (
     SignalHandlerGuardCondition,
     SignalHandlerOptions,
+    install_signal_handlers,
     uninstall_signal_handlers,
 )
 
@@ -67,16 +68,18 @@ def demand_holds(demand: Any, state_stamp: Any, s: float) -> bool:
 
 
 @contextmanager
-def ros_session(args: Sequence[str] | None, own_signals: bool = False) -> Iterator[None]:
-    """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None).
+def ros_session(args: Sequence[str] | None) -> Iterator[None]:
+    """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None), without rclpy's
+    signal handlers: run_node installs them once the node's executor exists (start_executor).
+    Until then SIGINT and SIGTERM raise KeyboardInterrupt.
 
-    own_signals: rclpy installs no SIGINT/SIGTERM handlers; the caller handles them (the
-    recorder does, to drain its queues into the bag before the context goes down).
     SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where; a fatal
     signal (SIGSEGV, SIGABRT, ...) dumps them too, into the node's log."""
     faulthandler.enable(all_threads=True)
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    options = SignalHandlerOptions.NO
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=options)
     try:
         yield
@@ -96,24 +99,27 @@ def run_node(
     clean stop, SIGINT and SIGTERM included, and 2 when the node refused to start (its error
     message is printed to stderr). The node is destroyed on every path, so nodes that hold
     resources (the recorder's bag) release them in destroy_node().
+
+    own_signals: rclpy's SIGINT/SIGTERM handlers are never installed; the body handles the
+    signals (note_stop_signals), as the recorder does to drain its queues into the bag.
     """
-    with ros_session(sys.argv if args is None else args, own_signals):
+    with ros_session(sys.argv if args is None else args):
         try:
             node = make_node()
         except (ValueError, LookupError, OSError, ParameterException) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         except (KeyboardInterrupt, ExternalShutdownException):
-            uninstall_signal_handlers()
+            uninstall_signal_handlers()  # none installed yet; joins rclpy's signal thread
             _say("interrupted while starting")
             return 0
-        executor: SingleThreadedExecutor | None = None
-        loop: MessageLoop | None = None  # held here: its guard condition outlives the body
+        started: tuple[SingleThreadedExecutor, MessageLoop] | None = None
         try:
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            loop = MessageLoop(node, executor)
-            body(node, loop)
+            started = start_executor(node, own_signals)
+            if started is None:
+                _say("interrupted while starting")
+            else:
+                body(node, started[1])  # the loop, held here: its guard outlives the body
         except (KeyboardInterrupt, ExternalShutdownException):
             _say(f"[{node.get_name()}] interrupted")
         finally:
@@ -122,10 +128,36 @@ def run_node(
             # read freed memory and die by SIGSEGV on a SIGINT under load. Uninstalling joins
             # that thread, so nothing is destroyed before it has finished.
             uninstall_signal_handlers()
-            if executor is not None:
-                executor.remove_node(node)
+            if started is not None:
+                started[0].remove_node(node)
             node.destroy_node()
         return int(getattr(node, "exit_code", 0))
+
+
+def start_executor(
+    node: Node, own_signals: bool
+) -> tuple[SingleThreadedExecutor, MessageLoop] | None:
+    """The node's executor and MessageLoop, built while SIGINT and SIGTERM are only noted; then
+    rclpy's signal handlers, unless own_signals. None if a signal came meanwhile.
+
+    A KeyboardInterrupt inside rclpy's Executor.__init__ left an object whose __del__ failed,
+    and with rclpy's handlers already installed, a signal shut the context down under the
+    executor's guard condition (RCLError): both printed tracebacks, the second with exit 1."""
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    noted = note_stop_signals()
+    try:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        loop = MessageLoop(node, executor)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if noted:
+        executor.remove_node(node)
+        return None
+    if not own_signals:
+        install_signal_handlers(SignalHandlerOptions.ALL)
+    return executor, loop
 
 
 def _say(text: str) -> None:
