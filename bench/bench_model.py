@@ -90,8 +90,9 @@ def solve_ivp_prefix(scenario, seconds: float) -> tuple[float, float]:
         answer = ctl.step(controller_input(plant, demand)).pressure
         dead.append(min(max(answer[0], 0.0), demand))
         u = np.array([dead.pop(0)])
-        sol = solve_ivp(rhs, (t, t + scenario.dt), x, method="LSODA", args=(u, ctx),
-                        rtol=1e-6, atol=1e-9)
+        sol = solve_ivp(
+            rhs, (t, t + scenario.dt), x, method="LSODA", args=(u, ctx), rtol=1e-6, atol=1e-9
+        )
         if not sol.success:
             raise RuntimeError(sol.message)
         x = sol.y[:, -1]
@@ -136,35 +137,52 @@ def main() -> None:
     scenario = load_scenario(PAPER)
     h = scenario.max_substep
     print(f"machine: {os.cpu_count()} CPU(s), {cpu_model()}; Python {platform.python_version()}")
-    print(f"scenario: {scenario.name}, control period {scenario.dt * 1e3:g} ms, step h = "
-          f"{h * 1e3:g} ms")
+    print(
+        f"scenario: {scenario.name}, control period {scenario.dt * 1e3:g} ms, step h = "
+        f"{h * 1e3:g} ms"
+    )
 
     coarse, cpu = best_run(scenario, args.repeat, h)
     fine, _ = best_run(scenario, 1, h / 2)
     sim_time = coarse.stopping_time
     rtf = sim_time / coarse.wall_time
     ratio = coarse.stopping_distance / fine.stopping_distance
-    print(f"stop: {coarse.stopping_distance:.3f} m in {sim_time:.3f} s simulated, "
-          f"{coarse.steps} control steps, wall {coarse.wall_time:.3f} s (best of {args.repeat})")
-    print(f"REAL-TIME FACTOR (h = {h * 1e3:g} ms): {rtf:.1f}x wall-clock, "
-          f"{sim_time / cpu:.1f}x by process CPU time ({cpu:.3f} s)")
-    print(f"CONVERGED-ACCURACY RATIO d(h)/d(h/2): {ratio:.6f} "
-          f"({abs(ratio - 1) * 100:.4f} % change; target < 0.1 %)")
-    print(f"  (h/2 run: {fine.stopping_distance:.3f} m, real-time factor "
-          f"{fine.stopping_time / fine.wall_time:.1f}x)")
+    print(
+        f"stop: {coarse.stopping_distance:.3f} m in {sim_time:.3f} s simulated, "
+        f"{coarse.steps} control steps, wall {coarse.wall_time:.3f} s (best of {args.repeat})"
+    )
+    print(
+        f"REAL-TIME FACTOR (h = {h * 1e3:g} ms): {rtf:.1f}x wall-clock, "
+        f"{sim_time / cpu:.1f}x by process CPU time ({cpu:.3f} s)"
+    )
+    print(
+        f"CONVERGED-ACCURACY RATIO d(h)/d(h/2): {ratio:.6f} "
+        f"({abs(ratio - 1) * 100:.4f} % change; target < 0.1 %)"
+    )
+    print(
+        f"  (h/2 run: {fine.stopping_distance:.3f} m, real-time factor "
+        f"{fine.stopping_time / fine.wall_time:.1f}x)"
+    )
 
     wall_step, v_step = stepper_prefix(scenario, BASELINE_SECONDS)
     wall_ivp, v_ivp = solve_ivp_prefix(scenario, BASELINE_SECONDS)
-    print(f"baseline over the first {BASELINE_SECONDS:g} s: solve_ivp(LSODA) route "
-          f"{BASELINE_SECONDS / wall_ivp:.2f}x real time, stepper "
-          f"{BASELINE_SECONDS / wall_step:.1f}x; RATIO TO BASELINE {wall_ivp / wall_step:.1f}x")
-    print(f"  speed at {BASELINE_SECONDS:g} s: stepper {v_step:.5f} m/s, solve_ivp "
-          f"{v_ivp:.5f} m/s (difference {abs(v_step - v_ivp) / v_ivp * 100:.4f} %)")
+    print(
+        f"baseline over the first {BASELINE_SECONDS:g} s: solve_ivp(LSODA) route "
+        f"{BASELINE_SECONDS / wall_ivp:.2f}x real time, stepper "
+        f"{BASELINE_SECONDS / wall_step:.1f}x; RATIO TO BASELINE {wall_ivp / wall_step:.1f}x"
+    )
+    print(
+        f"  speed at {BASELINE_SECONDS:g} s: stepper {v_step:.5f} m/s, solve_ivp "
+        f"{v_ivp:.5f} m/s (difference {abs(v_step - v_ivp) / v_ivp * 100:.4f} %)"
+    )
 
     parts = breakdown(scenario)
     total = sum(parts.values())
-    print("cost per control step (us): " + ", ".join(f"{k} {v:.1f}" for k, v in parts.items())
-          + f"; sum {total:.1f} -> bound {1e6 * scenario.dt / total:.0f}x real time")
+    print(
+        "cost per control step (us): "
+        + ", ".join(f"{k} {v:.1f}" for k, v in parts.items())
+        + f"; sum {total:.1f} -> bound {1e6 * scenario.dt / total:.0f}x real time"
+    )
     if args.profile:
         profiler = cProfile.Profile()
         profiler.enable()
