@@ -153,6 +153,7 @@ class Recorder(Node):
         if missing and quiet < self.grace:
             return
         self.bag.close()
+        self.warn_taken_along()
         if missing:
             self.get_logger().error(f"bag {self.bag.path} lost messages: {'; '.join(missing)}")
             self.exit_code = 1
@@ -173,21 +174,28 @@ class Recorder(Node):
         return problems
 
     def _unrecorded_commands(self) -> list[str]:
-        """Commands the plant got that the bag lacks, except those a dying controller took along
-        (died_with_sender); those are a warning, any other gap is a loss."""
-        gaps = self._received - self._recorded
-        explained = died_with_sender(gaps, self._missed)
-        if explained:
-            self.get_logger().warning(
-                f"commands for {len(explained)} step(s) from {min(explained)} to "
-                f"{max(explained)} reached the plant, not the recorder: their sender stopped "
-                f"answering right after (it died with them in flight); the plant's "
-                f"rail/brake/status has the valve commands it applied"
-            )
-        unexplained = sorted(gaps - explained)
+        """Commands the plant got that the bag lacks, except those a dying controller took
+        along (taken_along)."""
+        unexplained = sorted(self._received - self._recorded - self.taken_along())
         if not unexplained:
             return []
         return [f"commands for steps {unexplained[:5]} reached the plant but are not in the bag"]
+
+    def taken_along(self) -> set[int]:
+        """The steps whose commands reached the plant but died with their sender before they
+        reached the recorder (died_with_sender): a warning, not a loss."""
+        if not self.lockstep:
+            return set()
+        return died_with_sender(self._received - self._recorded, self._missed)
+
+    def warn_taken_along(self) -> None:
+        if taken := self.taken_along():
+            self.get_logger().warning(
+                f"commands for {len(taken)} step(s) from {min(taken)} to {max(taken)} reached "
+                f"the plant, not the recorder: their sender stopped answering right after (it "
+                f"died with them in flight); the plant's rail/brake/status has the valve "
+                f"commands it applied"
+            )
 
 
 def died_with_sender(gaps: set[int], missed: set[int]) -> set[int]:
