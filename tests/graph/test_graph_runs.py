@@ -6,7 +6,6 @@ Assertions read the bags the recorder wrote.
 from __future__ import annotations
 
 import ast
-import contextlib
 import json
 import re
 import signal
@@ -29,6 +28,7 @@ from support.graph_run import (
     MID_RUN_DT,
     SCENARIOS,
     disturb_mid_run,
+    disturb_with_stalled_recorder,
     explain,
     fifo_or_skip,
     kill,
@@ -250,23 +250,9 @@ def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_
     recorder resumes a second later. The plant, stopped first, must wait for the recorder's
     acknowledgements: the bag holds every message the plant says it published."""
     out = tmp_path / "stalled"
-    recorder = 0
-
-    def stall_then_terminate(runner) -> None:
-        nonlocal recorder
-        recorder = pid_of(out, "recorder")
-        kill(recorder, signal.SIGSTOP)
-        wait_for_sim_time(out, 4.0)  # the plant publishes on into the stopped reader
-        runner.send_signal(signal.SIGTERM)
-        time.sleep(1.0)
-        kill(recorder, signal.SIGCONT)
-
-    try:
-        rc, stderr = disturb_mid_run(out, 3.0, stall_then_terminate, dt=MID_RUN_DT)
-    finally:
-        if recorder:
-            with contextlib.suppress(ProcessLookupError):
-                kill(recorder, signal.SIGCONT)
+    rc, stderr = disturb_with_stalled_recorder(
+        out, lambda runner: runner.send_signal(signal.SIGTERM), resume_after=1.0
+    )
     assert rc == 130, stderr + explain(out)
     said = INTERRUPTED.search((out / "logs" / "plant.log").read_text())
     assert said is not None, explain(out)
@@ -285,23 +271,9 @@ def test_commands_a_killed_controller_took_along_are_named_not_lost(tmp_path):
     and must name them as taken along by a dead sender, not fail the run as a loss; the plant's
     brake status still records every valve command it applied."""
     out = tmp_path / "stalled-kill"
-    recorder = 0
-
-    def stall_then_kill(_) -> None:
-        nonlocal recorder
-        recorder = pid_of(out, "recorder")
-        kill(recorder, signal.SIGSTOP)
-        wait_for_sim_time(out, 4.0)  # the controller answers on into the stopped reader
-        kill(pid_of(out, "controller"))
-        time.sleep(0.5)
-        kill(recorder, signal.SIGCONT)
-
-    try:
-        rc, stderr = disturb_mid_run(out, 3.0, stall_then_kill, dt=MID_RUN_DT)
-    finally:
-        if recorder:
-            with contextlib.suppress(ProcessLookupError):
-                kill(recorder, signal.SIGCONT)
+    rc, stderr = disturb_with_stalled_recorder(
+        out, lambda _: kill(pid_of(out, "controller")), resume_after=0.5
+    )
     assert rc == 3, stderr + explain(out)
     log = (out / "logs" / "recorder.log").read_text()
     taken = TAKEN_ALONG.search(log)

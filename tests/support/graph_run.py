@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -123,6 +124,29 @@ def disturb_mid_run(
         if runner.poll() is None:
             runner.kill()  # its nodes die with it (setpriv --pdeathsig)
     return runner.returncode, stderr
+
+
+def disturb_with_stalled_recorder(out: Path, act, resume_after: float) -> tuple[int, str]:
+    """disturb_mid_run at 1 kHz: at t = 3 s stop the recorder (SIGSTOP) until the plant's log is
+    at t = 4 s, so that the graph runs on into the stopped reader; then act(runner), and resume
+    the recorder resume_after s later (and on every way out)."""
+    recorder = 0
+
+    def stall_then_act(runner) -> None:
+        nonlocal recorder
+        recorder = pid_of(out, "recorder")
+        kill(recorder, signal.SIGSTOP)
+        wait_for_sim_time(out, 4.0)
+        act(runner)
+        time.sleep(resume_after)
+        kill(recorder, signal.SIGCONT)
+
+    try:
+        return disturb_mid_run(out, 3.0, stall_then_act, dt=MID_RUN_DT)
+    finally:
+        if recorder:
+            with contextlib.suppress(ProcessLookupError):
+                kill(recorder, signal.SIGCONT)
 
 
 def fifo_or_skip(priority: int = 10) -> tuple[str, ...]:
