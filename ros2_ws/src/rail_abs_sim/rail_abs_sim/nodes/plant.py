@@ -429,12 +429,15 @@ class PlantNode(Node):
         for once no reader of rail/sim/timing, which only recorders read, is left: the runner
         stops the plant after a recorder that has closed its bag, and a dead reader (a killed
         controller) never acknowledges."""
-        if self.count_subscribers(topics.TIMING) == 0:
-            self.get_logger().info(
-                f"interrupted at step {self.model.k}: published {self._published}; no recorder "
-                f"left to wait for"
-            )
-            return
+        recorder_left = self.count_subscribers(topics.TIMING) > 0
+        if recorder_left:
+            self._wait_for_acknowledgements()
+        unwaited = "" if recorder_left else "; no recorder left to wait for"
+        self.get_logger().info(
+            f"interrupted at step {self.model.k}: published {self._published}{unwaited}"
+        )
+
+    def _wait_for_acknowledgements(self) -> None:
         deadline = time.monotonic() + DELIVERY_TIMEOUT
         for pub in self._pubs.values():
             left = Duration(seconds=max(deadline - time.monotonic(), 0.0))
@@ -443,7 +446,6 @@ class PlantNode(Node):
                     f"{pub.topic_name}: not acknowledged by every reader within "
                     f"{DELIVERY_TIMEOUT} s of the interruption"
                 )
-        self.get_logger().info(f"interrupted at step {self.model.k}: published {self._published}")
 
     def _run(self, loop: MessageLoop) -> None:
         self.get_logger().info("waiting for the graph to connect")
