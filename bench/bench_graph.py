@@ -42,10 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.graph import isolated_env
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
-from rail_abs_sim.runner import fifo_refusal, isolated_env
+from rail_abs_sim.runner import fifo_refusal
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"

@@ -115,6 +115,8 @@ def _message(msgtype: str, k: int) -> Any:
             threshold=0.18,
             hysteresis=0.02,
             active=k % 2 == 0,
+            fault=k % 4,
+            fault_detail=f"fault {k}",
         ),
         "rail_abs_msgs/msg/ControlTiming": lambda: T[msgtype](
             header=_header(k),

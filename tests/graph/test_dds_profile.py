@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from rail_abs_sim.runner import DDS_PROFILE_ENV, dds_profile, isolated_env
+from rail_abs_sim.graph import DDS_PROFILE_ENV, dds_profile, isolated_env
 from support.ros_env import isolated_env as fresh_domain_env
 
 pytestmark = pytest.mark.graph

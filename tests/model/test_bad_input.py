@@ -161,7 +161,7 @@ def _doc(**changes):
         ),
         ({"control__dt": 0.0}, "control.dt"),
         ({"control__max_substep": 0.5}, "control.max_substep"),
-        ({"sensors": {"noise_std": -1}}, "sensors"),
+        ({"sensors": {"noise_std": -1}}, "sensors.noise_std"),
         ({"end__t_max": 0}, "end.t_max"),
     ],
 )

@@ -12,6 +12,7 @@ from rail_abs_sim.supervision import (
     RELEASED,
     STALE_COMMAND,
     SUPERVISION_NONE,
+    SUPERVISION_REFUSED,
     SUPERVISION_STALE,
     SUPERVISION_VENT_TIMEOUT,
     VENT_TIMEOUT,
@@ -74,26 +75,52 @@ def test_vent_timer_hands_back_after_max_vent_time():
     assert released.vent_time == (0.0,)
 
 
-@pytest.mark.parametrize("bad", [[math.nan], [math.inf], [-math.inf], [1.0, 2.0], []])
-def test_bad_command_is_refused_and_the_previous_one_kept(bad):
+@pytest.mark.parametrize(
+    ("pressure", "mode", "reason"),
+    [
+        ([math.nan], None, "not finite"),
+        ([math.inf], None, "not finite"),
+        ([-math.inf], None, "not finite"),
+        ([1.0, 2.0], None, "2 pressures for 1 axle"),
+        ([], None, "0 pressures for 1 axle"),
+        ([-5.0e5], None, "negative"),
+        ([-1e-9], None, "negative"),
+        ([1.0e5], [99], "mode[0] = 99 is unknown"),
+        ([1.0e5], [0, 0], "2 valve modes for 1 axle"),
+    ],
+)
+def test_an_impossible_command_is_refused_and_the_valves_follow_the_demand(pressure, mode, reason):
     sup = Supervisor(1)
     sup.accept([1.0e5], 0.0, DEMAND)
-    assert not sup.accept(bad, 0.01, DEMAND)
-    assert not sup.accept(bad, 0.02, DEMAND)
+    assert not sup.accept(pressure, 0.01, DEMAND, mode)
+    assert not sup.accept(pressure, 0.02, DEMAND, mode)
     state = sup.valve(0.02, DEMAND)
-    assert state.pressure == (1.0e5,)
+    assert state.pressure == (DEMAND,)  # the fallback, not the previous command
+    assert state.supervision == (SUPERVISION_REFUSED,)
     assert kinds(state) == [COMMAND_REJECTED]  # once per burst
+    assert reason in state.events[0].detail
     assert sup.counters.rejected == 2
+    assert sup.accept([1.0e5], 0.03, DEMAND, [0])  # a good command takes the valve back
+    assert sup.valve(0.03, DEMAND).pressure == (1.0e5,)
 
 
-@pytest.mark.parametrize(("command", "expected"), [(-5.0, 0.0), (2 * DEMAND, DEMAND)])
-def test_out_of_range_command_is_clamped(command, expected):
+def test_a_refused_command_is_not_stale():
+    """The controller answered, if wrongly: the fallback is the refusal's, with no stale event."""
+    sup = Supervisor(1, SupervisionParams(command_timeout=0.05))
+    for k in range(20):
+        sup.accept([math.nan], k * DT, DEMAND)
+        state = sup.valve(k * DT, DEMAND)
+        assert state.supervision == (SUPERVISION_REFUSED,)
+        assert STALE_COMMAND not in kinds(state)
+
+
+def test_a_command_above_the_demand_is_clamped_to_it():
     sup = Supervisor(1)
-    assert sup.accept([command], 0.0, DEMAND)
+    assert sup.accept([2 * DEMAND], 0.0, DEMAND)
     state = sup.valve(0.0, DEMAND)
-    assert state.pressure == (expected,)
+    assert state.pressure == (DEMAND,)
     assert kinds(state) == [COMMAND_CLAMPED]
-    assert state.events[0].value == command
+    assert state.events[0].value == 2 * DEMAND
     assert sup.counters.clamped == 1
 
 

@@ -18,8 +18,8 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "bang_bang = rail_abs_controller.host:bang_bang_main",
-            "controller_host = rail_abs_controller.host:main",
+            "bang_bang = rail_abs_controller.entry:bang_bang",
+            "controller_host = rail_abs_controller.entry:controller_host",
         ],
         "rail_abs_controller.plugins": [
             "bang_bang = rail_abs_controller.plugins.bang_bang:BangBang",

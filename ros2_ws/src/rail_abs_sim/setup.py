@@ -82,14 +82,15 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "plant = rail_abs_sim.nodes.plant:main",
-            "driver = rail_abs_sim.nodes.driver:main",
-            "recorder = rail_abs_sim.nodes.recorder:main",
-            "player = rail_abs_sim.nodes.player:main",
+            "plant = rail_abs_sim.entry:plant",
+            "driver = rail_abs_sim.entry:driver",
+            "recorder = rail_abs_sim.entry:recorder",
+            "player = rail_abs_sim.entry:player",
             "run_scenario = rail_abs_sim.runner:main",
-            "replay_bag = rail_abs_sim.runner:replay_main",
+            "replay_bag = rail_abs_sim.replay:replay_main",
             "report = rail_abs_sim.analysis.cli:report_main",
             "compare = rail_abs_sim.analysis.cli:compare_main",
+            "reindex = rail_abs_sim.bag.reindex:main",
         ],
     },
 )

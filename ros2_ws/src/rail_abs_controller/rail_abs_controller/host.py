@@ -5,7 +5,14 @@ status; `Controller.INPUTS`) by exact stamp (the lock-step contract: everything 
 carries stamp t_k), and with the driver's demand that answers that state: one stamped t_k, or an
 earlier one whose horizons cover it (BrakeDemand.msg). It then builds a `ControllerInput`, calls
 the plugin's `step`, and publishes `rail/brake/command` with the answered stamp and
-`rail/abs/status`. A plugin that raises falls back to the driver's demand.
+`rail/abs/status`.
+
+A faulty plugin never stops the answers: a step that raises, or returns what is no command,
+is answered with the driver's demand, and a step that takes longer than `step_timeout` of wall
+time switches the plugin off for the rest of the run (the demand from then on). Each such
+answer's `AbsStatus` carries the fault and what happened (`AbsStatus.FAULT_*`), so the bag
+holds every one. The plugin's parameters are declared under `params.` (`params.threshold`),
+apart from the host's own.
 
 The truth state is read straight from its CDR bytes (`StateView`, through
 `rail_abs_controller.cdr.FieldReader`), and the answers are packed the same way.
@@ -15,6 +22,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Sequence
 from functools import partial
 from typing import Any, NamedTuple
@@ -31,6 +39,7 @@ from rail_abs_controller.api import (
     ControllerOutput,
 )
 from rail_abs_controller.cdr import FieldReader
+from rail_abs_controller.errors import ControllerError, PluginInterfaceError
 from rail_abs_controller.ros import (
     LOSSLESS_QOS,
     PackedPublisher,
@@ -98,22 +107,29 @@ class ControllerHost(Node):
         self._plugin_cls = plugin_loader.load(plugin_name)
         self._plugin_params = {
             key: declare_float(
-                self, key, spec.default, spec.description, spec.minimum, spec.maximum
+                self, PARAMS_PREFIX + key, spec.default, spec.description, spec.minimum,
+                spec.maximum,
             )
             for key, spec in self._plugin_cls.PARAMETERS.items()
-        }
+        }  # fmt: skip
+        self._step_timeout = declare_float(
+            self, "step_timeout", 0.25,
+            "wall time one plugin step may take; a longer one switches the plugin off for the "
+            "rest of the run (s)", 1e-4, 600.0,
+        )  # fmt: skip
         self._wheel_radius = declare_float(
             self, "wheel_radius", 0.42, "nominal wheel rolling radius r0 (m)", 0.1, 1.5
         )
         self._subscribers = declare_int(
             self, "expected_subscribers", 1, "subscribers to wait for before answering", 1, 100
         )
-        self._plugin_cls(1, self._plugin_params)  # validate parameters before any message
+        check_plugin(self._plugin_cls, self._plugin_params)  # before any message
         self._controller: Controller | None = None
         self._pending: dict[int, dict[str, Any]] = {}  # stamp: {source: message}
         self._demands: dict[int, BrakeDemand] = {}  # stamp: demands not yet in force
         self._demand: BrakeDemand | None = None  # the demand in force
-        self._faulted = False
+        self._faults = 0  # answers the plugin did not give (-)
+        self._switched_off = ""  # why the plugin no longer runs, once it has overrun
         self._pub_command = self.create_publisher(BrakeCommand, "rail/brake/command", LOSSLESS_QOS)
         self._pub_status = self.create_publisher(AbsStatus, "rail/abs/status", LOSSLESS_QOS)
         self._command = PackedPublisher(self, self._pub_command)
@@ -177,50 +193,125 @@ class ControllerHost(Node):
             entry["state"], demand, entry.get("brake_status"), entry.get("sensors"),
             self._wheel_radius,
         )  # fmt: skip
-        out = self._step(inp)
-        self._publish(entry["state"], inp, out)
+        answer = self._step(inp)
+        if answer.fault != AbsStatus.FAULT_NONE:
+            self._faults += 1
+            if self._faults == 1 or answer.fault == AbsStatus.FAULT_OVERRUN:
+                self.get_logger().error(
+                    f"plugin fault at step {inp.step} (t = {inp.t:.3f} s): {answer.detail}; "
+                    "passing the demand through"
+                )
+        self._publish(entry["state"], answer)
 
-    def _step(self, inp: ControllerInput) -> ControllerOutput:
+    def _step(self, inp: ControllerInput) -> Answer:
+        """The plugin's answer to inp, or the demand with the fault that replaced it."""
         n_axles = len(inp.slip_resultant)
-        if self._controller is None or self._controller.n_axles != n_axles:
-            self._controller = self._plugin_cls(n_axles, self._plugin_params)
+        if self._switched_off:
+            return fallback(inp, AbsStatus.FAULT_SWITCHED_OFF, self._switched_off)
+        start = time.monotonic()
         try:
-            return self._controller.step(inp)
+            if self._controller is None or self._controller.n_axles != n_axles:
+                self._controller = self._plugin_cls(n_axles, self._plugin_params)
+            answer = checked_answer(self._controller.step(inp))
         except Exception as exc:
-            if not self._faulted:
-                self.get_logger().error(f"plugin step failed, passing the demand through: {exc!r}")
-            self._faulted = True
-            return ControllerOutput(
-                pressure=(inp.demand_pressure,) * n_axles,
-                mode=(MODE_APPLY,) * n_axles,
-                slip=inp.slip_resultant,
-                active=False,
+            return fallback(inp, AbsStatus.FAULT_RAISED, f"step raised {exc!r}")
+        took = time.monotonic() - start
+        if took > self._step_timeout:
+            self._switched_off = (
+                f"switched off at step {inp.step}: a step took {took:.3f} s of wall time, "
+                f"step_timeout {self._step_timeout} s"
             )
+            return fallback(inp, AbsStatus.FAULT_OVERRUN, self._switched_off)
+        return answer
 
-    def _publish(self, state: StateView, inp: ControllerInput, out: ControllerOutput) -> None:
+    def _publish(self, state: StateView, answer: Answer) -> None:
         if self._subscribers:
             wait_for_subscribers(self, self._pub_command, self._subscribers)
             if self._subscribers > 1:  # the status has no plant among its subscribers
                 wait_for_subscribers(self, self._pub_status, self._subscribers - 1)
             self._subscribers = 0
-        assert self._controller is not None
         sec, nanosec = state.header.stamp
-        pressure = [float(p) for p in out.pressure]
-        mode = [int(m) for m in out.mode]
+        pressure, mode, slip, active = answer.pressure, answer.mode, answer.slip, answer.active
         self._command.publish(
             lambda: _command_message(state, pressure, mode),
             lambda _: [sec, nanosec, sec, nanosec, state.step, *pressure, *mode],
             key=state.header.frame_id,
         )
-        threshold, hysteresis = self._controller.threshold(), self._controller.hysteresis()
-        slip = [float(s) for s in out.slip]
-        active = bool(out.active)
+        threshold, hysteresis = self._band()
+        fault, detail = answer.fault, answer.detail
         self._status.publish(
             lambda: _status_message(
-                self._plugin_cls.NAME, state, slip, mode, (threshold, hysteresis), active
+                self._plugin_cls.NAME, state, answer, (threshold, hysteresis)
             ),
-            lambda _: [sec, nanosec, sec, nanosec, *slip, *mode, threshold, hysteresis, active],
-        )
+            lambda _: [
+                sec, nanosec, sec, nanosec, *slip, *mode, threshold, hysteresis, active, fault
+            ],
+            key=detail,
+        )  # fmt: skip
+
+    def _band(self) -> tuple[float, float]:
+        """The plugin's threshold and hysteresis; NaN where it cannot say."""
+        try:
+            assert self._controller is not None
+            return float(self._controller.threshold()), float(self._controller.hysteresis())
+        except Exception:
+            return math.nan, math.nan
+
+
+PARAMS_PREFIX = "params."  # the plugin's parameters, apart from the host's own
+MAX_MODE = 255  # BrakeCommand.mode is uint8
+
+
+class Answer(NamedTuple):
+    """What the host publishes for one state: the plugin's output as plain values, or the
+    demand with the fault that replaced it."""
+
+    pressure: list[float]  # (Pa)
+    mode: list[int]  # BrakeCommand.MODE_* (-)
+    slip: list[float]  # (-)
+    active: bool
+    fault: int  # AbsStatus.FAULT_* (-)
+    detail: str  # what happened, where fault is not FAULT_NONE
+
+
+def checked_answer(out: object) -> Answer:
+    """A plugin's output as the values a BrakeCommand carries; TypeError or ValueError where
+    it cannot be one. Values the messages carry but no valve can use (NaN, a negative pressure,
+    an unknown mode, another axle count) pass: the plant's supervision refuses them."""
+    if not isinstance(out, ControllerOutput):
+        msg = f"step returned {type(out).__name__}, not a ControllerOutput"
+        raise TypeError(msg)
+    mode = [int(m) for m in out.mode]
+    if not all(0 <= m <= MAX_MODE for m in mode):
+        msg = f"step returned mode {mode}: a BrakeCommand mode is 0-{MAX_MODE}"
+        raise ValueError(msg)
+    pressure = [float(p) for p in out.pressure]
+    return Answer(pressure, mode, [float(x) for x in out.slip], bool(out.active), 0, "")
+
+
+def check_plugin(cls: type[Controller], params: dict[str, float], n_axles: int = 1) -> None:
+    """Construct the plugin once, so that bad parameters, or a constructor that fails, stop
+    the node before it answers anything: ControllerError, or ValueError naming the failure."""
+    try:
+        cls(n_axles, params)
+    except ControllerError:
+        raise
+    except Exception as exc:
+        msg = f"plugin {cls.NAME!r}: its constructor raised {exc!r}"
+        raise PluginInterfaceError(msg) from exc
+
+
+def fallback(inp: ControllerInput, fault: int, detail: str) -> Answer:
+    """The driver's demand on every axle, in place of the plugin's answer."""
+    n_axles = len(inp.slip_resultant)
+    return Answer(
+        [float(inp.demand_pressure)] * n_axles,
+        [MODE_APPLY] * n_axles,
+        [float(x) for x in inp.slip_resultant],
+        False,
+        fault,
+        detail,
+    )
 
 
 def _command_message(state: StateView, pressure: list[float], mode: list[int]) -> BrakeCommand:
@@ -235,21 +326,18 @@ def _command_message(state: StateView, pressure: list[float], mode: list[int]) -
 
 
 def _status_message(
-    controller: str,
-    state: StateView,
-    slip: list[float],
-    mode: list[int],
-    band: tuple[float, float],
-    active: bool,
+    controller: str, state: StateView, answer: Answer, band: tuple[float, float]
 ) -> AbsStatus:
     status = AbsStatus()
     status.header.stamp = _time(state.header.stamp)
     status.answers_stamp = _time(state.header.stamp)
     status.controller = controller
-    status.slip = slip
-    status.mode = mode
+    status.slip = answer.slip
+    status.mode = answer.mode
     status.threshold, status.hysteresis = band
-    status.active = active
+    status.active = answer.active
+    status.fault = answer.fault
+    status.fault_detail = answer.detail
     return status
 
 

@@ -1,4 +1,9 @@
-# The controller's own view of its work, for analysis.
+# The controller's own view of its work, for analysis, and the host's report of its faults.
+
+uint8 FAULT_NONE = 0              # the plugin answered this state
+uint8 FAULT_RAISED = 1            # the plugin's step raised: the host passed the demand through
+uint8 FAULT_OVERRUN = 2           # the plugin's step took longer than the host's step_timeout: switched off, demand passed through from here on
+uint8 FAULT_SWITCHED_OFF = 3      # the plugin was switched off by an earlier overrun: demand passed through
 
 std_msgs/Header header            # stamp: simulated time at which the status was issued
 builtin_interfaces/Time answers_stamp  # stamp of the TruthState this status answers
@@ -8,3 +13,5 @@ uint8[] mode                      # valve mode per axle, BrakeCommand.MODE_* (-)
 float64 threshold                 # slip threshold above which the controller vents (-)
 float64 hysteresis                # slip band below the threshold before it applies again (-)
 bool active                       # false below the cut-out speed, where the controller passes the demand through
+uint8 fault                       # one of FAULT_* (-)
+string fault_detail               # what the plugin did, where fault is not FAULT_NONE

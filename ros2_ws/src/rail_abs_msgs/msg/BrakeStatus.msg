@@ -3,6 +3,7 @@
 uint8 SUPERVISION_NONE = 0        # the controller has the valve
 uint8 SUPERVISION_STALE = 1       # valve back to demand because the command is stale
 uint8 SUPERVISION_VENT_TIMEOUT = 2  # valve back to demand because of the vent timer
+uint8 SUPERVISION_REFUSED = 3     # valve at the demand because the command was refused
 
 std_msgs/Header header            # stamp: simulated time t_k
 float64 demand_pressure           # driver's demanded cylinder pressure over the period ending at t_k (Pa)

@@ -9,6 +9,7 @@ uint8 END_STOPPED = 1             # the vehicle came to rest
 uint8 END_TIME_LIMIT = 2          # simulated time limit reached
 uint8 END_FAULT = 3               # the plant hit a fault; detail says which
 uint8 END_DISTANCE = 4            # distance limit reached
+uint8 END_INTERRUPTED = 5         # stopped by SIGINT or SIGTERM before the end; the published counts are final
 
 std_msgs/Header header            # stamp: simulated time
 uint8 phase                       # one of PHASE_* (-)

@@ -13,7 +13,14 @@ from rail_abs_sim.analysis.plots import plot_runs
 from rail_abs_sim.bag import BagData, read_bag
 from rail_abs_sim.model.scenario import Scenario
 
-END_REASONS = {0: "none", 1: "stopped", 2: "time limit", 3: "fault", 4: "distance"}  # SimStatus
+END_REASONS = {  # SimStatus.END_*
+    0: "none",
+    1: "stopped",
+    2: "time limit",
+    3: "fault",
+    4: "distance",
+    5: "interrupted",
+}
 ABS_STATUS = "/rail/abs/status"
 DEFAULT_THRESHOLD = 0.18  # the paper's bang-bang threshold (-)
 SUMMARY_METRICS = (

@@ -2,9 +2,11 @@
 
 Between the controller and the valves sit three rules (model.md §7, graph.md):
 
-- **Bad commands.** A command with NaN or inf, or the wrong number of axles, is *refused*: the
-  previous command stays in force. A finite command outside [0, demand] is *clamped* into it.
-  Both are counted, and raise one event per burst (the first of a run of bad commands).
+- **Bad commands.** A command that no valve can carry out is *refused*: NaN or inf, a negative
+  pressure, the wrong number of axles, or a valve mode other than apply, hold and vent. Every
+  valve then follows the driver's demand for the period, as when the command is stale. A
+  command above the demand is *clamped* to it (the WSP may only take pressure away). Both are
+  counted, and raise one event per burst (the first of a run of bad commands).
 - **Stale command.** When the newest accepted command answers a state older than
   `command_timeout`, every valve returns to the driver's demand until a fresh command arrives.
 - **Vent timer.** An axle whose command stays below `vent_fraction` x demand for longer than
@@ -29,6 +31,8 @@ RELEASED = 5
 SUPERVISION_NONE = 0
 SUPERVISION_STALE = 1
 SUPERVISION_VENT_TIMEOUT = 2
+SUPERVISION_REFUSED = 3
+VALVE_MODES = {0: "apply", 1: "hold", 2: "vent"}  # BrakeCommand.MODE_*
 
 
 class SupervisionParameterError(ValueError):
@@ -96,24 +100,37 @@ class Supervisor:
         self._vent_time = [0.0] * n_axles
         self._vent_start: list[float | None] = [None] * n_axles
         self._vent_locked = [False] * n_axles
+        self._refused = False
         self._pending: list[Event] = []
 
-    def accept(self, pressure: Sequence[float], answers_t: float, demand: float) -> bool:
-        """Take a command answering the state at answers_t; False when it was refused."""
+    def accept(
+        self,
+        pressure: Sequence[float],
+        answers_t: float,
+        demand: float,
+        mode: Sequence[int] | None = None,
+    ) -> bool:
+        """Take a command answering the state at answers_t; False when it was refused, and the
+        valves then follow the demand until the next command."""
         values = [float(p) for p in pressure]
-        if len(values) != self.n_axles or not all(math.isfinite(p) for p in values):
+        self._command_t = answers_t  # refused or not, the controller answered
+        problem = command_problem(values, mode, self.n_axles)
+        self._refused = problem is not None
+        if problem is not None:
             self.counters.rejected += 1
-            self._burst(COMMAND_REJECTED, True, f"refused command {values!r}", math.nan)
+            detail = f"refused command {values!r}: {problem}; valves at the driver's demand"
+            self._burst(COMMAND_REJECTED, True, detail, _first_bad(values))
             return False
         self._burst(COMMAND_REJECTED, False, "", 0.0)
-        clamped = tuple(min(max(p, 0.0), max(demand, 0.0)) for p in values)
+        clamped = tuple(min(p, max(demand, 0.0)) for p in values)
         was_clamped = clamped != tuple(values)
         if was_clamped:
             self.counters.clamped += 1
         offending = next((p for p, c in zip(values, clamped, strict=True) if p != c), 0.0)
-        self._burst(COMMAND_CLAMPED, was_clamped, f"clamped into [0, {demand:.0f}] Pa", offending)
+        self._burst(
+            COMMAND_CLAMPED, was_clamped, f"clamped to the demand {demand:.0f} Pa", offending
+        )
         self._command = clamped
-        self._command_t = answers_t
         return True
 
     def valve(self, t: float, demand: float) -> ValveState:
@@ -127,16 +144,9 @@ class Supervisor:
             self._stale = stale
         if stale:
             self.counters.stale_steps += 1
-            # the valves sit at the demand: no axle vents, so every vent timer starts afresh
-            self._vent_start = [None] * self.n_axles
-            self._vent_time = [0.0] * self.n_axles
-            self._vent_locked = [False] * self.n_axles
-            return ValveState(
-                (demand,) * self.n_axles,
-                (SUPERVISION_STALE,) * self.n_axles,
-                tuple(self._vent_time),
-                tuple(events),
-            )
+            return self._at_demand(demand, SUPERVISION_STALE, events)
+        if self._refused:
+            return self._at_demand(demand, SUPERVISION_REFUSED, events)
         assert self._command is not None  # not stale: a command was accepted within the timeout
         pressure, supervision = [], []
         for axle, accepted in enumerate(self._command):
@@ -147,6 +157,18 @@ class Supervisor:
             supervision.append(SUPERVISION_VENT_TIMEOUT if locked else SUPERVISION_NONE)
         return ValveState(
             tuple(pressure), tuple(supervision), tuple(self._vent_time), tuple(events)
+        )
+
+    def _at_demand(self, demand: float, reason: int, events: list[Event]) -> ValveState:
+        """Every valve at the demand: no axle vents, so every vent timer starts afresh."""
+        self._vent_start = [None] * self.n_axles
+        self._vent_time = [0.0] * self.n_axles
+        self._vent_locked = [False] * self.n_axles
+        return ValveState(
+            (demand,) * self.n_axles,
+            (reason,) * self.n_axles,
+            tuple(self._vent_time),
+            tuple(events),
         )
 
     def _vent_rule(self, axle: int, t: float, command: float, demand: float) -> list[Event]:
@@ -173,6 +195,33 @@ class Supervisor:
             self.counters.in_bad_burst.add(kind)
         else:
             self.counters.in_bad_burst.discard(kind)
+
+
+def command_problem(
+    pressure: Sequence[float], mode: Sequence[int] | None, n_axles: int
+) -> str | None:
+    """Why no valve can carry out a command (the first reason), or None."""
+    if len(pressure) != n_axles:
+        return f"{len(pressure)} pressures for {n_axles} axle(s)"
+    for axle, p in enumerate(pressure):
+        if not math.isfinite(p):
+            return f"pressure[{axle}] = {p!r} is not finite"
+        if p < 0.0:
+            return f"pressure[{axle}] = {p!r} Pa is negative"
+    if mode is None:
+        return None
+    if len(mode) != n_axles:
+        return f"{len(mode)} valve modes for {n_axles} axle(s)"
+    allowed = ", ".join(f"{k} ({name})" for k, name in VALVE_MODES.items())
+    for axle, m in enumerate(mode):
+        if m not in VALVE_MODES:
+            return f"mode[{axle}] = {m!r} is unknown; allowed: {allowed}"
+    return None
+
+
+def _first_bad(values: Sequence[float]) -> float:
+    """The offending pressure an event carries: the first non-finite or negative one, else NaN."""
+    return next((p for p in values if not (math.isfinite(p) and p >= 0.0)), math.nan)
 
 
 def supervised_valve(n_axles: int, params: SupervisionParams | None = None) -> Any:

@@ -13,7 +13,7 @@ Slip of an axle: the larger of its left and right resultant creepage (TruthState
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -21,14 +21,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..bag.reader import BagData, TopicSeries
+from . import sim_status
+from .errors import MissingInputError
+from .ripple import slip_ripple
+from .sim_status import final_status, messages_lost
 
 TRUTH = "/rail/truth/state"
 DEMAND = "/rail/brake/demand"
 COMMAND = "/rail/brake/command"
 BRAKE = "/rail/brake/status"
 ABS = "/rail/abs/status"
-SIM = "/rail/sim/status"
 TIMING = "/rail/sim/timing"
+SIM = sim_status.SIM
 GRAVITY = 9.80665  # m/s^2
 ATMOSPHERE = 101_325.0  # Pa
 MODE_VENT = 2
@@ -130,10 +134,6 @@ class MetricsReport:
             "lock_events": [asdict(e) for e in self.lock_events],
             "supervision_events": [asdict(e) for e in self.supervision_events],
         }
-
-
-class MissingInputError(Exception):
-    """A metric cannot be computed; the message is the reason."""
 
 
 # --- entry point ------------------------------------------------------------------------------
@@ -474,23 +474,6 @@ def slip_metrics(c: _Context) -> list[Metric]:
     ]
 
 
-def slip_ripple(t: np.ndarray, slip: np.ndarray, mask: np.ndarray, window: float) -> float:
-    """Max over axles of the RMS deviation of slip from its centred moving average."""
-    if mask.sum() < 3:
-        raise MissingInputError("fewer than 3 slip samples in the window")
-    step = float(np.median(np.diff(t)))
-    width = max(1, round(window / step))
-    kernel = np.ones(width) / width
-    selected = slip[mask]
-    worst = 0.0
-    for axle in range(selected.shape[1]):
-        series = selected[:, axle]
-        padded = np.pad(series, (width // 2, width - 1 - width // 2), mode="edge")
-        trend = np.convolve(padded, kernel, mode="valid")
-        worst = max(worst, float(np.sqrt(np.mean((series - trend) ** 2))))
-    return worst
-
-
 # --- wheel lock -------------------------------------------------------------------------------
 
 
@@ -743,7 +726,7 @@ def wall_timing_metrics(c: _Context) -> list[Metric]:
 
 def run_metrics(c: _Context) -> list[Metric]:
     def end_reason() -> int:
-        return int(np.asarray(c.topic(SIM)["end_reason"])[-1])
+        return final_status(c.bag).end_reason
 
     def lost() -> int:
         return sum(messages_lost(c.bag).values())
@@ -754,23 +737,19 @@ def run_metrics(c: _Context) -> list[Metric]:
 
     return [
         _metric("run_duration", "s", "last - first TruthState stamp", duration),
-        _metric("end_reason", "-", "last SimStatus.end_reason (SimStatus.END_*)", end_reason),
-        _metric("messages_lost", "count", "sum over topics of published - recorded", lost),
+        _metric(
+            "end_reason",
+            "-",
+            "end_reason (END_*) of the final SimStatus (PHASE_FINISHED)",
+            end_reason,
+        ),
+        _metric(
+            "messages_lost",
+            "count",
+            "sum over topics of published (final SimStatus) - recorded",
+            lost,
+        ),
     ]
-
-
-def messages_lost(bag: BagData) -> Mapping[str, int]:
-    """Per topic the plant reports publishing, max published count - messages in the bag."""
-    if SIM not in bag or len(bag[SIM]) == 0:
-        raise MissingInputError(f"needs {SIM}, which the bag lacks or is empty")
-    published: dict[str, int] = {}
-    sim = bag[SIM]
-    for names, counts in zip(sim["topics"], sim["published"], strict=True):
-        for name, count in zip(names, np.asarray(counts).tolist(), strict=True):
-            published[name] = max(published.get(name, 0), int(count))
-    return {
-        name: count - (len(bag[name]) if name in bag else 0) for name, count in published.items()
-    }
 
 
 METRIC_GROUPS: tuple[Callable[[_Context], list[Metric]], ...] = (

@@ -276,6 +276,8 @@ def _abs(step: _Step) -> Any:
         threshold=run.threshold,
         hysteresis=0.02,
         active=run.speed(step.t) > 0.5,
+        fault=0,
+        fault_detail="",
     )
 
 

@@ -31,6 +31,22 @@ class BagReadError(BagError, OSError):
         return str(self.args[0])
 
 
+class BagCorruptError(BagReadError):
+    """A record of a bag is there but wrong: a chunk fails its CRC or does not decompress."""
+
+    def __init__(self, path: Path | str, problem: str, *, offset: int) -> None:
+        super().__init__(path, problem)
+        self.offset = offset  # of the bad record in its .mcap file (bytes from the start)
+
+
+class BagTopicError(BagReadError):
+    """A topic the caller needs is missing from the bag or has no messages."""
+
+    def __init__(self, path: Path | str, topic: str, problem: str) -> None:
+        super().__init__(path, problem)
+        self.topic = topic
+
+
 class BagWriteError(BagError, OSError):
     """A bag cannot be written: unknown topic, closed writer, bad message."""
 

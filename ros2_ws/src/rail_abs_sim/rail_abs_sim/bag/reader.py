@@ -19,6 +19,8 @@ BagReadError naming the file and the problem. With ``partial=True`` a .mcap whos
 (recording cut off, file truncated in the middle of a chunk, metadata.yaml not written) is read
 sequentially: every message of every complete chunk is kept, the incomplete chunk and everything
 after it is dropped, and the result has ``partial=True`` and ``problem`` saying what was wrong.
+Chunk CRCs are verified in both modes: a corrupt chunk raises BagCorruptError naming the file,
+the chunk and its byte offset, also with ``partial=True``.
 """
 
 from __future__ import annotations
@@ -31,33 +33,23 @@ from typing import Any
 
 import numpy as np
 from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader  # plain mcap: no DeprecationWarning (mcap_ros2 has one)
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from .columnar import Mismatch, decode_group
-from .errors import BagReadError, TopicMissingError
+from .errors import BagCorruptError, BagReadError, TopicMissingError
+from .mcapscan import McapScan, find_damage
 from .types import typestore as project_typestore
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 TIME_TYPES = frozenset({"builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration"})
 NUMPY_DTYPES = {
-    "bool": np.bool_,
-    "byte": np.uint8,
-    "char": np.uint8,
-    "int8": np.int8,
-    "uint8": np.uint8,
-    "int16": np.int16,
-    "uint16": np.uint16,
-    "int32": np.int32,
-    "uint32": np.uint32,
-    "int64": np.int64,
-    "uint64": np.uint64,
-    "float32": np.float32,
-    "float64": np.float64,
-}
+    "bool": np.bool_, "byte": np.uint8, "char": np.uint8, "int8": np.int8, "uint8": np.uint8,
+    "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32,
+    "int64": np.int64, "uint64": np.uint64, "float32": np.float32, "float64": np.float64,
+}  # fmt: skip
 PROGRESS_EVERY = 20_000
 MAX_SPLITS = 8  # layout splits of one length group before falling back to rosbags
 
@@ -141,7 +133,7 @@ def read_bag(
         return _read_indexed(path, wanted, progress)
     except BagReadError as err:
         mcap = _mcap_file(path)
-        if not partial or mcap is None:
+        if not partial or mcap is None or isinstance(err, BagCorruptError):
             raise
         if not _starts_as_mcap(mcap):
             raise BagReadError(path, f"{mcap.name} is not an MCAP file (bad magic)") from None
@@ -174,7 +166,8 @@ def _read_indexed(path: Path, wanted: frozenset[str] | None, progress: Progress 
     except BagReadError:
         raise
     except Exception as err:  # rosbags, zstd and struct raise many types on corrupt input
-        raise BagReadError(path, _describe(err)) from err
+        # rosbags says "Chunk checksum mismatch." without where: a scan finds the chunk.
+        raise find_damage(path, _mcap_file(path)) or BagReadError(path, _describe(err)) from err
     return BagData(path, columns, msgtypes=msgtypes)
 
 
@@ -239,13 +232,10 @@ def _read_partial(
     schemas: dict[int, Any] = {}
     channels: dict[int, tuple[str, str]] = {}
     messages: list[tuple[str, int, bytes]] = []
-    stop = "the file ends inside a record"
-    with mcap.open("rb") as stream:
-        try:
-            for record in StreamReader(stream, record_size_limit=2**30).records:
-                _take_record(record, schemas, channels, messages, wanted)
-        except Exception as err:
-            stop = _describe(err)
+    scan = McapScan(mcap, path)
+    for record in scan.records():  # a corrupt chunk raises BagCorruptError
+        _take_record(record, schemas, channels, messages, wanted)
+    stop = scan.tail or "the file ends after its last complete record"
     store = _store_from_schemas(schemas)
     msgtypes = {topic: msgtype for topic, msgtype in channels.values()}
     messages.sort(key=operator.itemgetter(1))

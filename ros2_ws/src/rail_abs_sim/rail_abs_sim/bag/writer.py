@@ -2,13 +2,16 @@
 
 The recorder node calls it with raw CDR bytes from rclpy raw subscriptions. The schemas keep the
 .msg comments (msgdef) and every topic carries offered_qos_profiles, which rosbag2 requires.
+Every chunk carries the CRC-32 of its uncompressed records, which rosbags' MCAP storage leaves 0
+("no CRC"): readers verify it, so a flipped bit cannot change a value unnoticed.
 """
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
-from types import TracebackType
+from types import MappingProxyType, TracebackType
 from typing import Self
 
 from rosbags.interfaces import (
@@ -21,6 +24,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import TypesysError
 
 from .errors import BagExistsError, BagWriteError
@@ -29,6 +33,34 @@ from .types import message_definition, typestore
 # rosbag2's "infinite" duration for deadline, lifespan and liveliness lease.
 INFINITE = QosTime(9223372036, 854775807)
 BEST_EFFORT_TOPICS = frozenset({"/clock"})
+# uncompressed_crc of a Chunk record: after opcode (1), record length (8), message start and end
+# time (8 + 8) and uncompressed size (8), in bytes from the start of the record.
+CHUNK_CRC_OFFSET = 33
+
+
+class _CrcMcapWriter(McapWriter):
+    """rosbags' MCAP storage (pinned rosbags 0.11.9), filling in each chunk's CRC-32.
+
+    rosbags writes the chunk record with CRC 0 and offers no option for it; the CRC of the
+    uncompressed records is written into that field once the record is on disk.
+    """
+
+    def close_chunk(self) -> None:
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        start = self.bio.tell()  # rosbags writes the chunk record right here
+        super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + CHUNK_CRC_OFFSET)
+        self.bio.write(crc.to_bytes(4, "little"))
+        self.bio.seek(end)
+
+
+class _Writer(Writer):
+    """rosbags' rosbag2 writer with _CrcMcapWriter as its MCAP storage."""
+
+    STORAGE_PLUGINS = MappingProxyType(
+        {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _CrcMcapWriter}
+    )
 
 
 def qos_profile(
@@ -81,7 +113,7 @@ class BagWriter:
         self.path = Path(path)
         if self.path.exists():
             raise BagExistsError(self.path)
-        writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer = _Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         if compression:
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         try:

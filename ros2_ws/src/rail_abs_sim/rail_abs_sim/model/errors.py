@@ -2,6 +2,20 @@
 
 from __future__ import annotations
 
+import reprlib
+
+# repr() of a value in a message, bounded: in a YAML document of a few hundred bytes, lists of
+# aliases of lists of aliases nest to a value whose full repr has billions of elements
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 10
+_REPR.maxstring = _REPR.maxother = 200
+
+
+def bounded_repr(value: object) -> str:
+    """repr(value), with long strings and deep or long containers shortened by '...'."""
+    return _REPR.repr(value)
+
 
 class ModelError(Exception):
     """Base class of every error the model library raises."""
@@ -28,7 +42,9 @@ class ScenarioError(ModelError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"scenario field {field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(
+            f"scenario field {field} = {bounded_repr(value)} is invalid: allowed {allowed}"
+        )
 
 
 class IntegrationError(ModelError, RuntimeError):

@@ -63,6 +63,7 @@ from rail_abs_sim import topics
 from rail_abs_sim.model.plant import Plant, PlantOutput, TruthSample
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample
+from rail_abs_sim.nodes.foreign import CHECK_PERIOD, foreign_publishers
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 DELIVERY_TIMEOUT = 10.0  # longest wait of an interrupted plant for its readers (s)
@@ -109,7 +110,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
             "comma-separated optional inputs the controller reads (sensors, brake_status): the "
             "plant waits for it to subscribe to them before the first step",
         )),
-        answer_timeout=f(node, "answer_timeout", 10.0, "lock-step wall wait for one answer (s)",
+        answer_timeout=f(node, "answer_timeout", 3.0, "lock-step wall wait for one answer (s)",
                          0.0, 600.0),
         start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
                         0.0, 3600.0),
@@ -118,7 +119,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
         progress_period=f(node, "progress_period", 1.0,
                           "simulated time between progress lines (s)", 0.0, 3600.0),
         dt=f(node, "dt", 0.0, "control period overriding the scenario's; 0 keeps it (s)",
-             0.0, 1.0),
+             0.0, 0.1),
         stay_after_end=declare_bool(
             node, "stay_after_end", False, "after the end status, keep running until SIGINT"
         ),
@@ -172,6 +173,9 @@ class PlantNode(Node):
         self._demand_pressure = 0.0
         self._missed = False
         self._signals: list[int] = []  # SIGINT and SIGTERM received (run)
+        # the newest step whose outputs are all out, while the run goes on (None: not yet begun,
+        # or over)
+        self._last_step: int | None = None
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
         self._pubs = {
             topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, LOSSLESS_QOS),
@@ -203,8 +207,8 @@ class PlantNode(Node):
         return round(t_ns / self.dt_ns)
 
     def _on_command(self, data: bytes) -> None:
-        sec, nanosec, pressure = self._command_reader.read(data)
-        command = CommandView(sec * 1_000_000_000 + nanosec, pressure)
+        sec, nanosec, pressure, mode = self._command_reader.read(data)
+        command = CommandView(sec * 1_000_000_000 + nanosec, pressure, tuple(map(int, mode)))
         step = self._step_at(command.answers_ns)
         self._commands[step] = command
         self._missed = False  # the controller is alive: wait for it again
@@ -244,6 +248,7 @@ class PlantNode(Node):
         t_ns = out.k * self.dt_ns
         self._publish_brake(out, t_ns, demand_pressure)
         self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=_stamp(t_ns)))
+        self._last_step = out.k
 
     def _publish_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> None:
         """The brake status; packed unless it carries supervision events (a sequence of
@@ -310,7 +315,7 @@ class PlantNode(Node):
         command = take_newest(self._commands, step)
         if command is not None:
             answers_t = command.answers_ns * 1e-9
-            self.supervisor.accept(command.pressure, answers_t, demand_pressure)
+            self.supervisor.accept(command.pressure, answers_t, demand_pressure, command.mode)
         self._valve = self.supervisor.valve(t, demand_pressure)
         for event in self._valve.events:  # one per burst or transition, so logged once
             self.get_logger().warning(f"supervision: {event.detail} (kind {event.kind})")
@@ -414,6 +419,11 @@ class PlantNode(Node):
         try:
             self._run(loop)
         except KeyboardInterrupt:
+            if self._last_step is not None:  # the run had begun: its counts are final now
+                detail = f"signal {self._signals[0]} after step {self._last_step}"
+                self.publish_status(
+                    self._last_step, SimStatus.PHASE_FINISHED, SimStatus.END_INTERRUPTED, detail
+                )
             self.deliver_published()
             raise
 
@@ -452,11 +462,14 @@ class PlantNode(Node):
         if not self.wait_for_graph(loop):
             self.fail(f"graph did not connect within {self.params.start_timeout} s")
             return
+        if (foreign := self.foreign_publishers()) is not None:
+            self.fail(foreign)
+            return
         self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.params.mode)
         self.get_logger().info(f"running {self.scenario.name!r} in {self.params.mode} mode")
         out = self.model.observe()
         period = self.scenario.dt
-        next_tick = time.monotonic()
+        next_tick = next_check = time.monotonic()
         next_progress = 0.0
         timing: tuple[int, bool] | None = None  # published after the next step's outputs
         state_sent = False  # the next state's truth and sensors went out with the command
@@ -469,6 +482,11 @@ class PlantNode(Node):
                 self.progress(out)
                 next_progress += self.params.progress_period or math.inf
             end = self.end_reason(out)
+            if time.monotonic() >= next_check:
+                if (foreign := self.foreign_publishers()) is not None:
+                    self.fail(foreign)
+                    return
+                next_check = time.monotonic() + CHECK_PERIOD
             if self.params.mode == "lockstep":
                 state_sent = end is None and self.model.lookahead
                 if state_sent:
@@ -488,6 +506,7 @@ class PlantNode(Node):
             out = self.model.step(valve)
         self.progress(out)
         self.publish_status(out.k, SimStatus.PHASE_FINISHED, end[0], end[1])
+        self._last_step = None  # the final status is out: a signal has nothing more to report
         self.get_logger().info(f"run over: {end[1]}; published {self._published}")
         if self.params.stay_after_end:
             # an exiting process takes its unacknowledged messages along, and a slow recorder
@@ -522,9 +541,18 @@ class PlantNode(Node):
             flush=True,
         )
 
+    def foreign_publishers(self) -> str | None:
+        """What is wrong where a topic of the run has more publishers than the run has nodes
+        for it (another graph in the same ROS domain), naming them; None if nothing is."""
+        allowed = dict.fromkeys(topics.PLANT_TOPICS, 1)
+        allowed[topics.DEMAND] = 1  # the driver
+        allowed[topics.COMMAND] = int(self.params.expect_controller)
+        return foreign_publishers(self, allowed)
+
     def fail(self, detail: str) -> None:
         self.get_logger().error(detail)
         self.publish_status(self.model.k, SimStatus.PHASE_FINISHED, SimStatus.END_FAULT, detail)
+        self._last_step = None
         self.exit_code = 1
 
 
@@ -535,9 +563,10 @@ class CommandView(NamedTuple):
 
     answers_ns: int  # stamp of the state it answers (ns)
     pressure: tuple[float, ...]  # valve command per axle (Pa)
+    mode: tuple[int, ...]  # valve mode per axle, BrakeCommand.MODE_* (-)
 
 
-_COMMAND_FIELDS = ("answers_stamp.sec", "answers_stamp.nanosec", "pressure")
+_COMMAND_FIELDS = ("answers_stamp.sec", "answers_stamp.nanosec", "pressure", "mode")
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from rail_abs_controller.ros import (
 from rail_abs_msgs.msg import BrakeCommand, ControlTiming, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.bag import BagWriter, qos_profile
+from rail_abs_sim.nodes.foreign import CHECK_PERIOD, foreign_publishers
 from rail_abs_sim.nodes.msgtypes import message_class
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time after the 4-byte CDR encapsulation
@@ -161,6 +162,17 @@ class Recorder(Node):
             self.get_logger().info(f"bag {self.bag.path} complete: {self.bag.counts}")
         self.done = True
 
+    def check_foreign(self) -> None:
+        """Fail the run where a topic has more than one publisher (another graph in the domain):
+        the bag then mixes two runs. It is closed as it is, and the recorder exits 1."""
+        foreign = foreign_publishers(self, dict.fromkeys(topics.TYPES, 1))
+        if foreign is None:
+            return
+        self.bag.close()
+        self.get_logger().error(f"{foreign}; bag {self.bag.path} closed, the run is void")
+        self.exit_code = 1
+        self.done = True
+
     def missing(self) -> list[str]:
         """Differences between the bag's counts and what the graph says it sent."""
         assert self.final is not None
@@ -224,9 +236,13 @@ def record(node: Recorder, loop: MessageLoop) -> None:
     what the queues still hold into the bag before it closes."""
     stop = note_stop_signals()
     node.get_logger().info(f"recording {len(node.bag.topics)} topics into {node.bag.path}")
+    next_check = time.monotonic()
     while not node.done and not stop:
         loop.spin_once(0.05)
         node.poll_end()
+        if time.monotonic() >= next_check:
+            node.check_foreign()
+            next_check = time.monotonic() + CHECK_PERIOD
     if stop:
         drained = drain(loop, node.linger, node.grace)
         say(f"signal {stop[0]}: {drained} queued or in-flight message(s) drained")

@@ -1,0 +1,303 @@
+"""The node processes of a run: started, watched, stopped in order, and their logs read.
+
+Each node is a child process in a session of its own, with its output in logs/<node>.log.
+`Graph` knows which of them must live for the run to mean anything (`critical`), notices a
+death at once, during start-up too, and stops the nodes one at a time (`Graph.stop`).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+from ament_index_python.packages import (
+    PackageNotFoundError,
+    get_package_prefix,
+    get_package_share_directory,
+)
+
+STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
+DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit (s)
+SOURCES = ("plant", "player")  # the nodes a run's messages start from
+DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
+PROGRESS_PREFIX = "progress:"
+RUN_OVER = " run over: "  # in the plant's log line at the end of the run
+# util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
+# SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
+SETPRIV = shutil.which("setpriv")
+DIE_WITH_RUNNER = [SETPRIV, "--pdeathsig", "INT"] if SETPRIV else []
+# a line that says what went wrong: rclpy's error log, a node's "error:", an exception's last
+ERROR_LINE = re.compile(r"\[ERROR\]|^error: |^[A-Za-z_.]*(Error|Exception): ")
+
+
+class RunnerError(RuntimeError):
+    """The graph could not be started or run."""
+
+
+@dataclass
+class NodeProcess:
+    """One node of the graph as a child process."""
+
+    name: str
+    argv: list[str]
+    log: Path
+    critical: bool = True  # a death stops the run (False: the controller, which supervision covers)
+    stop_timeout: float = STOP_TIMEOUT  # wall time it gets to exit after SIGINT (s)
+    process: subprocess.Popen[str] | None = None
+    stopped_by_runner: bool = False
+    killed: bool = False  # it did not stop on SIGINT within stop_timeout
+    pump: threading.Thread | None = None
+
+    def start(self, env: dict[str, str], on_line: Any = None) -> None:
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        log = self.log.open("w")
+        self.process = subprocess.Popen(
+            self.argv,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+        self.pump = threading.Thread(
+            target=_pump, args=(self.process.stdout, log, on_line), daemon=True
+        )
+        self.pump.start()
+
+    @property
+    def returncode(self) -> int | None:
+        assert self.process is not None
+        return self.process.poll()
+
+    def interrupt(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.stopped_by_runner = True
+            self.process.send_signal(signal.SIGINT)
+
+    def wait(self, timeout: float) -> int:
+        """Exit status, within timeout s; after that the node gets SIGINT (stop)."""
+        assert self.process is not None
+        try:
+            self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.interrupt()
+        return self.stopped()
+
+    def stopped(self) -> int:
+        """Exit status of a node that has had SIGINT, within stop_timeout s; after that it gets
+        SIGUSR1 for a stack dump in its log, and SIGKILL."""
+        assert self.process is not None
+        try:
+            rc = self.process.wait(self.stop_timeout)
+        except subprocess.TimeoutExpired:
+            self.killed = True
+            self.process.send_signal(signal.SIGUSR1)  # the node dumps its stacks into its log
+            time.sleep(1.0)
+            self.process.kill()
+            rc = self.process.wait()
+        if self.pump is not None:
+            self.pump.join(timeout=5.0)  # the log is complete
+        return rc
+
+    def last_error(self) -> str:
+        """The last line of the node's log that says what went wrong, or ''."""
+        if not self.log.exists():
+            return ""
+        lines = self.log.read_text(errors="replace").splitlines()
+        return next((line.strip() for line in reversed(lines) if ERROR_LINE.search(line)), "")
+
+
+def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:
+    with log:
+        for line in stream:
+            log.write(line)
+            log.flush()
+            if on_line is not None:
+                on_line(line)
+
+
+def executable(package: str, name: str) -> str:
+    """Where ros2 run finds a node: <prefix>/lib/<package>/<name>."""
+    try:
+        path = Path(get_package_prefix(package)) / "lib" / package / name
+    except PackageNotFoundError as exc:
+        msg = f"package {package} is not installed; source env.sh first"
+        raise RunnerError(msg) from exc
+    if not path.exists():
+        msg = f"executable {path} not found; build the workspace (scripts/setup.sh)"
+        raise RunnerError(msg)
+    return str(path)
+
+
+@dataclass
+class Graph:
+    """The node processes of one run. The plant's log lines say where the run is: its first
+    progress line that it runs, its "run over" line that it has ended (`watch`)."""
+
+    nodes: list[NodeProcess]
+    env: dict[str, str]
+    progress: Any = None
+    interrupted: int = 0
+    running: bool = False  # the plant has taken its first step
+    ended: bool = False  # the plant has reported the end of the run
+    dead: list[str] = field(default_factory=list)  # nodes that died while the run went on
+    dead_after_end: list[str] = field(default_factory=list)
+
+    def start(self) -> None:
+        for node in self.nodes:
+            node.start(self.env, self.watch if node.name in SOURCES else None)
+
+    def watch(self, line: str) -> None:
+        """A line of the source's log (the plant's, or the player's)."""
+        if line.startswith(PROGRESS_PREFIX):
+            self.running = True
+        elif RUN_OVER in line:
+            self.ended = True
+        if self.progress is not None:
+            self.progress(line)
+
+    def node(self, name: str) -> NodeProcess:
+        return next(n for n in self.nodes if n.name == name)
+
+    def run_until_recorded(self, poll: float = 0.05) -> None:
+        """Until the recorder has checked and closed the bag (it ends on the end status), a
+        node has died that the run cannot do without, or a signal came. Before the first
+        step every node is needed; after it, the critical ones. The source of the run (plant
+        or player) runs with stay_after_end, so that it outlives the delivery of its last
+        messages."""
+        recorder = self.node("recorder")
+        while recorder.returncode is None and not self.interrupted:
+            for node in self.nodes:
+                if node is recorder or node.returncode is None or self.has_died(node.name):
+                    continue
+                (self.dead_after_end if self.ended else self.dead).append(node.name)
+                if node.critical or not self.running:
+                    return
+            time.sleep(poll)
+
+    def has_died(self, name: str) -> bool:
+        return name in self.dead or name in self.dead_after_end
+
+    def failure(self) -> str | None:
+        """Why the run cannot stand, where a node died: which, when, and its last error."""
+        fatal = [n for n in self.dead if self.node(n).critical or not self.running]
+        if not fatal:
+            return None
+        when = "during start-up" if not self.running else "mid-run"
+        parts = []
+        for name in fatal:
+            node = self.node(name)
+            error = node.last_error()
+            parts.append(
+                f"{name} died {when} (exit {node.returncode})" + (f": {error}" if error else "")
+            )
+        return "; ".join(parts)
+
+    def stop(self, names: Sequence[str] | None = None) -> dict[str, int]:
+        """Interrupt the chosen nodes (in the order given) one at a time, each once the one
+        before has exited and its departure has reached the rest.
+
+        Nodes interrupted together destroy their DDS participants while each still takes in
+        the others' departure, and Fast DDS 2.14 with rmw_fastrtps then deadlocked here a few times
+        in some hundreds of node exits: rmw's destroy_participant waits in set_listener for a
+        discovery callback that waits for a lock (seen with gdb; the node then needed SIGKILL)."""
+        chosen = [self.node(n) for n in names] if names is not None else list(self.nodes)
+        codes = {}
+        for node in chosen:
+            running = node.returncode is None
+            node.interrupt()
+            codes[node.name] = node.stopped()
+            if running:
+                time.sleep(DEPARTURE_TIME)
+        return codes
+
+    def stop_in_order(self) -> dict[str, int]:
+        """Stop a run cut short: the source (plant or player) first, so that nothing new is
+        sent; then the nodes that answer it; the recorder last, which takes what is still in
+        flight into the bag before it closes it."""
+        names = [n.name for n in self.nodes if n.process is not None]
+        sources = [n for n in names if n in SOURCES]
+        answering = [n for n in names if n not in SOURCES and n != "recorder"]
+        return self.stop([*sources, *answering, *(n for n in names if n == "recorder")])
+
+
+def node_process(
+    run_dir: Path, name: str, package: str, exe: str, params: dict[str, Any], critical: bool = True
+) -> NodeProcess:
+    """One node: its params file under run_dir/params, its log under run_dir/logs."""
+    params_file = run_dir / "params" / f"{name}.yaml"  # the node's name is its executable's
+    params_file.write_text(yaml.safe_dump({exe: {"ros__parameters": params}}))
+    argv = [
+        *DIE_WITH_RUNNER,
+        executable(package, exe),
+        "--ros-args",
+        "--params-file",
+        str(params_file),
+    ]
+    return NodeProcess(name, argv, run_dir / "logs" / f"{name}.log", critical)
+
+
+def dds_profile() -> str:
+    """The project's Fast DDS profile (config/fastdds.xml in rail_abs_sim's share folder)."""
+    return str(Path(get_package_share_directory("rail_abs_sim")) / "config" / "fastdds.xml")
+
+
+def isolated_env(domain_id: int) -> dict[str, str]:
+    """The nodes' environment: their own ROS domain on this host (domain.claimed_domain), and
+    the project's Fast DDS profile unless one is set already."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault(DDS_PROFILE_ENV, dds_profile())
+    return env
+
+
+class Progress:
+    """Shows the plant's progress lines on one terminal line (or one line each, if not a tty)."""
+
+    def __init__(self, stream: IO[str], quiet: bool) -> None:
+        self.stream = stream
+        self.quiet = quiet
+        self.last = ""
+
+    def __call__(self, line: str) -> None:
+        if not line.startswith(PROGRESS_PREFIX):
+            return
+        self.last = line[len(PROGRESS_PREFIX) :].strip()
+        if self.quiet:
+            return
+        if self.stream.isatty():
+            self.stream.write(f"\r{self.last}   ")
+        else:
+            self.stream.write(self.last + "\n")
+        self.stream.flush()
+
+
+@contextmanager
+def signals_to(graph: Graph) -> Iterator[None]:
+    """SIGINT and SIGTERM set graph.interrupted while the graph runs; whatever happens, no
+    node outlives the runner (the nodes run in sessions of their own, so signals to the
+    runner's terminal do not reach them)."""
+
+    def on_signal(signum: int, _frame: object) -> None:
+        graph.interrupted = signum
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        graph.stop_in_order()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
