@@ -147,6 +147,7 @@ class ControllerHost(Node):
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
         self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
         declare_sched_priority(self)
+        check_overrides(self)
         self.get_logger().info(
             f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}, "
             f"reading {sorted({'state', *sources})} and the demand"
@@ -287,6 +288,17 @@ def checked_answer(out: object) -> Answer:
         raise ValueError(msg)
     pressure = [float(p) for p in out.pressure]
     return Answer(pressure, mode, [float(x) for x in out.slip], bool(out.active), 0, "")
+
+
+def check_overrides(node: Node) -> None:
+    """ValueError for a parameter given (-p, --params-file) that the node does not declare,
+    such as a plugin parameter without its params. prefix: it would be ignored otherwise."""
+    declared = set(node._parameters)  # rclpy has no public list of either
+    unknown = sorted(set(node._parameter_overrides) - declared)
+    if unknown:
+        allowed = ", ".join(sorted(declared))
+        msg = f"parameter(s) {unknown} not declared by {node.get_name()}; allowed: {allowed}"
+        raise ValueError(msg)
 
 
 def check_plugin(cls: type[Controller], params: dict[str, float], n_axles: int = 1) -> None:

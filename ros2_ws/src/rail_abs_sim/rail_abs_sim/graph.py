@@ -7,11 +7,13 @@ death at once, during start-up too, and stops the nodes one at a time (`Graph.st
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -119,12 +121,22 @@ class NodeProcess:
 
 
 def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:
-    with log:
+    """Copy a node's output into its log, line by line, until the node closes it. A log that
+    cannot be written (a full disk) is left, and the output still drained: the node must never
+    block on a full pipe."""
+    with contextlib.suppress(OSError), log:
         for line in stream:
-            log.write(line)
-            log.flush()
             if on_line is not None:
                 on_line(line)
+            try:
+                log.write(line)
+                log.flush()
+            except OSError as exc:
+                sys.stderr.write(f"run_scenario: cannot write {log.name}: {exc}\n")
+                break
+    for line in stream:  # drained, and still watched
+        if on_line is not None:
+            on_line(line)
 
 
 def executable(package: str, name: str) -> str:

@@ -336,6 +336,7 @@ def run(scenario: Scenario, run_dir: Path, domain_id: int, args: argparse.Namesp
         args.sched_priority,
     )
     graph = Graph(nodes, isolated_env(domain_id), Progress(sys.stderr, args.quiet))
+    print(f"run_scenario: ROS_DOMAIN_ID {domain_id}, run folder {run_dir}", file=sys.stderr)
     with signals_to(graph):
         graph.start()
         (run_dir / "pids.json").write_text(

@@ -116,14 +116,25 @@ class Recorder(Node):
     def destroy_node(self) -> None:
         """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
         was_open = not self.bag.closed
-        self.bag.close()  # first: saying so may fail (the runner, and our stderr, may be gone)
-        if was_open:
-            say(f"closed bag {self.bag.path} with {self.bag.counts}")
+        try:
+            self.bag.close()  # first: saying so may fail (the runner, and stderr, may be gone)
+        except OSError as exc:
+            say(f"error: cannot close bag {self.bag.path}: {exc}")
+            self.exit_code = 1
+        else:
+            if was_open:
+                say(f"closed bag {self.bag.path} with {self.bag.counts}")
         super().destroy_node()
 
     def _writer_for(self, name: str, topic: str) -> Any:
         def write(data: bytes) -> None:
-            self.bag.write_raw(name, stamp_ns(data), data)
+            if self.done:
+                return  # the bag failed, or a foreign publisher voided it
+            try:
+                self.bag.write_raw(name, stamp_ns(data), data)
+            except OSError as exc:
+                self.fail_write(exc)
+                return
             self._last_message_wall = time.monotonic()
             if topic == topics.SIM_STATUS:
                 self._on_status(data)
@@ -160,6 +171,12 @@ class Recorder(Node):
             self.exit_code = 1
         else:
             self.get_logger().info(f"bag {self.bag.path} complete: {self.bag.counts}")
+        self.done = True
+
+    def fail_write(self, exc: OSError) -> None:
+        """The bag cannot be written (a full disk, a lost mount): say why, keep what it has."""
+        self.get_logger().error(f"cannot write bag {self.bag.path}: {exc}")
+        self.exit_code = 1
         self.done = True
 
     def check_foreign(self) -> None:
