@@ -323,7 +323,7 @@ def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     out = tmp_path / "dead"
     rc, stderr = disturb_mid_run(out, 3.0, lambda _: kill(pid_of(out, "plant")), dt=MID_RUN_DT)
     assert rc == 1, stderr + explain(out)
-    assert "'plant': -9" in stderr
+    assert "plant died mid-run (exit -9)" in stderr
     bag = read_bag(out / "bag")
     assert not bag.partial
     assert truth(bag).t[-1] >= 3.0

@@ -14,6 +14,7 @@ from rail_abs_sim.analysis.metrics import compute_metrics
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import run as run_in_process
+from rail_abs_sim.runner import EXIT_FALLBACK
 from rail_abs_sim.supervision import COMMAND_CLAMPED, COMMAND_REJECTED, supervised_valve
 from support.graph_run import GRAPH_DT, SCENARIOS, explain, run_graph
 
@@ -66,7 +67,8 @@ def test_bad_commands_are_refused_or_clamped_counted_and_recorded(tmp_path):
         )
     }
     result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT), env_extra=extra)
-    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
+    assert result.returncode == EXIT_FALLBACK, result.stderr + explain(tmp_path / "run")
+    assert "commands refused, valves at the demand: 50 from t = 2.000 s" in result.stderr
     brake = read_bag(tmp_path / "run" / "bag")["/rail/brake/status"]
     assert brake["commands_rejected"][-1] == 50  # 0.5 s at 100 Hz
     assert brake["commands_clamped"][-1] == 50

@@ -209,14 +209,14 @@ class ControllerHost(Node):
         n_axles = len(inp.slip_resultant)
         if self._switched_off:
             return fallback(inp, AbsStatus.FAULT_SWITCHED_OFF, self._switched_off)
-        start = time.monotonic()
         try:
             if self._controller is None or self._controller.n_axles != n_axles:
                 self._controller = self._plugin_cls(n_axles, self._plugin_params)
+            start = time.monotonic()  # the step alone: a constructor may take its time
             answer = checked_answer(self._controller.step(inp))
+            took = time.monotonic() - start
         except Exception as exc:
             return fallback(inp, AbsStatus.FAULT_RAISED, f"step raised {exc!r}")
-        took = time.monotonic() - start
         if took > self._step_timeout:
             self._switched_off = (
                 f"switched off at step {inp.step}: a step took {took:.3f} s of wall time, "

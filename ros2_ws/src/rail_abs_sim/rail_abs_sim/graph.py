@@ -34,6 +34,7 @@ DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit
 SOURCES = ("plant", "player")  # the nodes a run's messages start from
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 PROGRESS_PREFIX = "progress:"
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 RUN_OVER = " run over: "  # in the plant's log line at the end of the run
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -64,14 +65,7 @@ class NodeProcess:
     def start(self, env: dict[str, str], on_line: Any = None) -> None:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         log = self.log.open("w")
-        self.process = subprocess.Popen(
-            self.argv,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            start_new_session=True,
-        )
+        self.process = start_with_stop_signals_blocked(self.argv, env)
         self.pump = threading.Thread(
             target=_pump, args=(self.process.stdout, log, on_line), daemon=True
         )
@@ -118,6 +112,25 @@ class NodeProcess:
             return ""
         lines = self.log.read_text(errors="replace").splitlines()
         return next((line.strip() for line in reversed(lines) if ERROR_LINE.search(line)), "")
+
+
+def start_with_stop_signals_blocked(argv: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+    """A node's process, started with SIGINT and SIGTERM blocked (a mask survives exec): they
+    wait, pending, until the node can take them (rail_abs_controller.entry unblocks them).
+    Before, a signal in the node's first 0.1 s, while the interpreter itself starts, printed a
+    traceback or was lost, and the node then ran on to its start timeout."""
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        return subprocess.Popen(
+            argv,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+        )
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:
