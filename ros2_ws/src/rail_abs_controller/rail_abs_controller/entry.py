@@ -11,20 +11,36 @@ imports), no code of the node's runs: a signal there printed a traceback, or was
 and lost. The runner therefore starts nodes with both signals blocked (rail_abs_sim.graph),
 and they stay pending until `entry` has its handlers in place and unblocks them. Started
 otherwise (`ros2 run`), a node has them unblocked from the first, and this is a no-op.
+
+With RAIL_ABS_START_GATE set, the runner's nodes also wait, once imported, for the ROS domain
+to join, which the runner sends on their stdin once it has claimed it (`pass_gate`).
 """
 
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import sys
 from collections.abc import Callable
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+START_GATE = "RAIL_ABS_START_GATE"  # set by the runner: wait for the domain id on stdin
 
 
 def _interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
+
+
+def pass_gate() -> bool:
+    """Wait for the runner's line on stdin, the ROS domain to join; False when it closes the
+    gate instead (the domain was refused). The node has imported everything by now, so that
+    its start-up overlaps the runner's claim of the domain (rail_abs_sim.graph.claimed_graph)."""
+    line = sys.stdin.readline().strip()
+    if not line:
+        return False
+    os.environ["ROS_DOMAIN_ID"] = line
+    return True
 
 
 def start(module: str, function: str = "main") -> Callable[[], int]:
@@ -36,6 +52,9 @@ def start(module: str, function: str = "main") -> Callable[[], int]:
                 signal.signal(sig, _interrupt)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a pending one comes now
             main = getattr(importlib.import_module(module), function)
+            if os.environ.get(START_GATE) and not pass_gate():
+                print("not started: the runner gave no ROS domain", file=sys.stderr, flush=True)
+                return 0
         except KeyboardInterrupt:
             print("interrupted while starting", file=sys.stderr, flush=True)
             return 0

@@ -72,7 +72,10 @@ def supervision_fallbacks(bag: BagData) -> list[Fallback]:
     }
     first: dict[int, tuple[float, str]] = {}
     vent_timeouts = 0
-    for t, events in zip(brake.t, brake["events"], strict=True):
+    # a BrakeStatus stamped t_k holds the valves of the period ending at t_k, and the events
+    # raised when they were set: at the state before, t_(k-1)
+    set_at = np.concatenate([brake.t[:1], brake.t[:-1]])
+    for t, events in zip(set_at, brake["events"], strict=True):
         for event in events:
             kind = int(event["kind"])
             vent_timeouts += kind == VENT_TIMEOUT

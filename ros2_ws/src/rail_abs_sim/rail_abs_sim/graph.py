@@ -29,12 +29,15 @@ from ament_index_python.packages import (
     get_package_share_directory,
 )
 
+from rail_abs_sim.domain import DomainError, claimed_domain
+
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
 DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit (s)
 SOURCES = ("plant", "player")  # the nodes a run's messages start from
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 PROGRESS_PREFIX = "progress:"
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+START_GATE = "RAIL_ABS_START_GATE"  # set: a node waits for its domain id on stdin (entry.py)
 RUN_OVER = " run over: "  # in the plant's log line at the end of the run
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -65,7 +68,7 @@ class NodeProcess:
     def start(self, env: dict[str, str], on_line: Any = None) -> None:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         log = self.log.open("w")
-        self.process = start_with_stop_signals_blocked(self.argv, env)
+        self.process = start_with_stop_signals_blocked(self.argv, env, gated=START_GATE in env)
         self.pump = threading.Thread(
             target=_pump, args=(self.process.stdout, log, on_line), daemon=True
         )
@@ -80,6 +83,14 @@ class NodeProcess:
         if self.process is not None and self.process.poll() is None:
             self.stopped_by_runner = True
             self.process.send_signal(signal.SIGINT)
+
+    def release(self, domain_id: int | None) -> None:
+        """Open the node's start gate into the domain (None: close it, the run does not start)."""
+        assert self.process is not None and self.process.stdin is not None
+        with contextlib.suppress(OSError):  # a node that died at the gate: seen by the graph
+            if domain_id is not None:
+                self.process.stdin.write(f"{domain_id}\n")
+            self.process.stdin.close()
 
     def wait(self, timeout: float) -> int:
         """Exit status, within timeout s; after that the node gets SIGINT (stop)."""
@@ -114,16 +125,20 @@ class NodeProcess:
         return next((line.strip() for line in reversed(lines) if ERROR_LINE.search(line)), "")
 
 
-def start_with_stop_signals_blocked(argv: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+def start_with_stop_signals_blocked(
+    argv: list[str], env: dict[str, str], gated: bool = False
+) -> subprocess.Popen[str]:
     """A node's process, started with SIGINT and SIGTERM blocked (a mask survives exec): they
     wait, pending, until the node can take them (rail_abs_controller.entry unblocks them).
     Before, a signal in the node's first 0.1 s, while the interpreter itself starts, printed a
-    traceback or was lost, and the node then ran on to its start timeout."""
+    traceback or was lost, and the node then ran on to its start timeout. gated: its stdin is
+    a pipe, its start gate (Graph.release)."""
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
     try:
         return subprocess.Popen(
             argv,
             env=env,
+            stdin=subprocess.PIPE if gated else subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -182,6 +197,11 @@ class Graph:
     def start(self) -> None:
         for node in self.nodes:
             node.start(self.env, self.watch if node.name in SOURCES else None)
+
+    def release(self, domain_id: int | None) -> None:
+        """Let every gated node join the domain (None: tell them the run does not start)."""
+        for node in self.nodes:
+            node.release(domain_id)
 
     def watch(self, line: str) -> None:
         """A line of the source's log (the plant's, or the player's)."""
@@ -278,11 +298,16 @@ def dds_profile() -> str:
     return str(Path(get_package_share_directory("rail_abs_sim")) / "config" / "fastdds.xml")
 
 
-def isolated_env(domain_id: int) -> dict[str, str]:
+def isolated_env(domain_id: int | None) -> dict[str, str]:
     """The nodes' environment: their own ROS domain on this host (domain.claimed_domain), and
-    the project's Fast DDS profile unless one is set already."""
+    the project's Fast DDS profile unless one is set already. domain_id None: the nodes wait
+    at their start gate for it (claimed_graph)."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
+    if domain_id is None:
+        env.pop("ROS_DOMAIN_ID", None)
+        env[START_GATE] = "1"
+    else:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault(DDS_PROFILE_ENV, dds_profile())
@@ -308,6 +333,26 @@ class Progress:
         else:
             self.stream.write(self.last + "\n")
         self.stream.flush()
+
+
+@contextmanager
+def claimed_graph(graph: Graph, requested: int | None) -> Iterator[int]:
+    """Start the graph's nodes, claim a ROS domain while they import, and release them into it.
+
+    The claim listens PROBE_TIME s for nodes in the domain; the nodes' start-up takes about as
+    long, and they wait at their start gate (rail_abs_controller.entry) until the domain is
+    theirs. Where it is refused (DomainError), the gates close and the nodes exit without
+    having joined any domain."""
+    graph.start()
+    try:
+        with claimed_domain(requested) as domain_id:
+            graph.release(domain_id)
+            yield domain_id
+    except DomainError:
+        graph.release(None)
+        for node in graph.nodes:
+            node.wait(STOP_TIMEOUT)
+        raise
 
 
 @contextmanager

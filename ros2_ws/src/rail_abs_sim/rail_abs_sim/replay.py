@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,11 +24,12 @@ from rail_abs_controller.host import check_plugin
 from rail_abs_sim.analysis.regression import compare_commands
 from rail_abs_sim.bag import check_bag
 from rail_abs_sim.bag.errors import BagReadError
-from rail_abs_sim.domain import DomainError, claimed_domain
+from rail_abs_sim.domain import DomainError
 from rail_abs_sim.graph import (
     STOP_TIMEOUT,
     Graph,
     RunnerError,
+    claimed_graph,
     isolated_env,
     node_process,
     signals_to,
@@ -115,8 +117,7 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         check_arguments(args)
         controller = replay_parameters(args)
         check_bag(args.bag, REQUIRED_TOPICS)
-        with claimed_domain(args.domain_id) as domain_id:
-            return replay(args, controller, domain_id)
+        return replay(args, controller)
     except (ReplayArgumentError, ControllerError, BagReadError, DomainError, OSError) as exc:
         print(f"replay_bag: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -125,7 +126,7 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         return EXIT_NODE_FAILED
 
 
-def replay(args: argparse.Namespace, controller: dict[str, Any], domain_id: int) -> int:
+def replay(args: argparse.Namespace, controller: dict[str, Any]) -> int:
     """Play the bag into the controller and compare its answers with the recorded ones."""
     params_dir = args.out / "params"
     params_dir.mkdir(parents=True)
@@ -145,12 +146,16 @@ def replay(args: argparse.Namespace, controller: dict[str, Any], domain_id: int)
         ("recorder", "rail_abs_sim", "recorder", {"bag": str(args.out / "bag"), "lockstep": False}),
     ]  # the recorder last, as in runner.node_processes
     nodes = [node_process(args.out, name, pkg, exe, params) for name, pkg, exe, params in specs]
-    graph = Graph(nodes, isolated_env(domain_id))
+    graph = Graph(nodes, isolated_env(None))
     with signals_to(graph):
-        graph.start()
-        graph.run_until_recorded()
-        codes = {"recorder": graph.node("recorder").wait(STOP_TIMEOUT)}
-        codes.update(graph.stop(["player", "controller"]))
+        try:
+            with claimed_graph(graph, args.domain_id):
+                graph.run_until_recorded()
+                codes = {"recorder": graph.node("recorder").wait(STOP_TIMEOUT)}
+                codes.update(graph.stop(["player", "controller"]))
+        except DomainError:
+            shutil.rmtree(args.out, ignore_errors=True)  # nothing ran: nothing to keep
+            raise
     if graph.interrupted:
         print(f"replay_bag: interrupted by signal {graph.interrupted}", file=sys.stderr)
         return EXIT_INTERRUPTED

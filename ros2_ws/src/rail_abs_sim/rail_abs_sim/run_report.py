@@ -34,11 +34,12 @@ SUMMARY_METRICS = (
 )
 
 
-def write_run_report(run_dir: Path, scenario: Scenario) -> str:
-    """Read run_dir/bag; write summary.md, summary.json, speed_slip.png (the Figure-6-style plot:
-    train and wheel speed, slip and threshold against time) and brake.png; return the table."""
+def write_run_report(run_dir: Path, scenario: Scenario, bag: BagData | None = None) -> str:
+    """Read run_dir/bag (unless given); write summary.md, summary.json, speed_slip.png (the
+    Figure-6-style plot: train and wheel speed, slip and threshold against time) and
+    brake.png; return the table."""
 
-    bag = read_bag(run_dir / "bag")
+    bag = read_bag(run_dir / "bag") if bag is None else bag
     threshold = controller_threshold(bag)
     report = compute_metrics(bag, MetricParams(slip_threshold=threshold))
     table = summary_table(report, scenario.name)

@@ -22,10 +22,13 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import importlib
 import json
 import math
+import shutil
 import subprocess
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,7 +38,7 @@ from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import PARAMS_PREFIX, check_plugin
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.bag.errors import BagReadError
-from rail_abs_sim.domain import DomainError, claimed_domain
+from rail_abs_sim.domain import DomainError
 from rail_abs_sim.faults import add_to_summary, fallbacks
 from rail_abs_sim.graph import (
     STOP_TIMEOUT,
@@ -43,13 +46,13 @@ from rail_abs_sim.graph import (
     NodeProcess,
     Progress,
     RunnerError,
+    claimed_graph,
     isolated_env,
     node_process,
     signals_to,
 )
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.scenario import Scenario, load_scenario, write_scenario
-from rail_abs_sim.run_report import write_run_report
 
 EXIT_OK = 0
 EXIT_NODE_FAILED = 1
@@ -60,6 +63,7 @@ EXIT_FALLBACK = 5
 EXIT_INTERRUPTED = 130
 CONTROLLER_STOP_TIMEOUT = 3.0  # wall time the controller gets to stop: a hung plugin never does (s)
 DT_RANGE = (1e-5, 0.1)  # what a scenario's control.dt allows (s)
+REPORT_MODULE = "rail_abs_sim.run_report"  # imported while the domain is claimed (main)
 
 
 class RunArgumentError(ValueError):
@@ -311,11 +315,12 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    # the report's plotting takes a second or more to import: meanwhile the domain claim waits
+    threading.Thread(target=importlib.import_module, args=(REPORT_MODULE,), daemon=True).start()
     try:
         scenario, run_dir = prepare(args)
-        with claimed_domain(args.domain_id) as domain_id:
-            make_run_dir(run_dir)
-            return run(scenario, run_dir, domain_id, args)
+        make_run_dir(run_dir)
+        return run(scenario, run_dir, args)
     except (ScenarioError, ControllerError, RunArgumentError, DomainError) as exc:
         print(f"run_scenario: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -324,7 +329,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_NODE_FAILED
 
 
-def run(scenario: Scenario, run_dir: Path, domain_id: int, args: argparse.Namespace) -> int:
+def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
+    """The run in its folder; where its domain is refused, the folder goes again (DomainError)."""
     scenario_path = run_dir / "scenario.yaml"  # what the nodes read: validated, dt applied
     write_scenario(scenario, scenario_path)
     nodes = node_processes(
@@ -335,15 +341,22 @@ def run(scenario: Scenario, run_dir: Path, domain_id: int, args: argparse.Namesp
         args.driver_every_step,
         args.sched_priority,
     )
-    graph = Graph(nodes, isolated_env(domain_id), Progress(sys.stderr, args.quiet))
-    print(f"run_scenario: ROS_DOMAIN_ID {domain_id}, run folder {run_dir}", file=sys.stderr)
+    graph = Graph(nodes, isolated_env(None), Progress(sys.stderr, args.quiet))
     with signals_to(graph):
-        graph.start()
-        (run_dir / "pids.json").write_text(
-            json.dumps({n.name: n.process.pid for n in graph.nodes if n.process is not None})
-        )
-        graph.run_until_recorded()
-        return finish(graph, run_dir, scenario, args.allow_fallback)
+        try:
+            with claimed_graph(graph, args.domain_id) as domain_id:
+                print(
+                    f"run_scenario: ROS_DOMAIN_ID {domain_id}, run folder {run_dir}",
+                    file=sys.stderr,
+                )
+                (run_dir / "pids.json").write_text(
+                    json.dumps({n.name: n.process.pid for n in graph.nodes if n.process})
+                )
+                graph.run_until_recorded()
+                return finish(graph, run_dir, scenario, args.allow_fallback)
+        except DomainError:
+            shutil.rmtree(run_dir, ignore_errors=True)  # nothing ran: nothing to keep
+            raise
 
 
 def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool) -> int:
@@ -383,8 +396,11 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
 
 def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool) -> int:
     """The summary, with every fault and fallback named, and the exit status they give."""
-    summary = write_run_report(run_dir, scenario)
-    found = fallbacks(read_bag(run_dir / "bag"))
+    from rail_abs_sim.run_report import write_run_report  # noqa: PLC0415 - see REPORT_MODULE
+
+    bag = read_bag(run_dir / "bag")
+    summary = write_run_report(run_dir, scenario, bag)
+    found = fallbacks(bag)
     add_to_summary(run_dir, found)
     print(summary, file=sys.stdout)
     for label, name in (("bag", "bag"), ("plot", "speed_slip.png"), ("summary", "summary.md")):

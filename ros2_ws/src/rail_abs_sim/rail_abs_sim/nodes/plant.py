@@ -110,7 +110,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
             "comma-separated optional inputs the controller reads (sensors, brake_status): the "
             "plant waits for it to subscribe to them before the first step",
         )),
-        answer_timeout=f(node, "answer_timeout", 3.0, "lock-step wall wait for one answer (s)",
+        answer_timeout=f(node, "answer_timeout", 2.0, "lock-step wall wait for one answer (s)",
                          0.0, 600.0),
         start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
                         0.0, 3600.0),
