@@ -381,17 +381,22 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
     recorder_rc = recorder.wait(STOP_TIMEOUT)  # it has ended: the bag is done
     others = {n: rc for n, rc in graph.stop_in_order().items() if n != "recorder"}
     print("", file=sys.stderr)
-    failed = {n: rc for n, rc in others.items() if rc != 0 and not graph.has_died(n)}
-    if recorder_rc != 0 or failed:
-        failing = [recorder] if recorder_rc != 0 else [graph.node(n) for n in failed]
-        errors = "; ".join(
-            f"{n.name} exit {n.returncode}: {n.last_error() or 'see its log'}" for n in failing
-        )
+    if recorder_rc != 0:
         print(
-            f"run_scenario: {errors}; logs in {run_dir / 'logs'}; {bag_state(bag)}", file=sys.stderr
+            f"run_scenario: recorder exit {recorder_rc}: {recorder.last_error() or 'see its log'}; "
+            f"logs in {run_dir / 'logs'}; {bag_state(bag)}",
+            file=sys.stderr,
         )
         return EXIT_NODE_FAILED
-    return report(graph, run_dir, scenario, allow_fallback)
+    code = report(graph, run_dir, scenario, allow_fallback)
+    after_end = [graph.node(n) for n, rc in others.items() if rc != 0 and n not in graph.dead]
+    for node in after_end:  # the run and its bag are complete: the node failed all the same
+        how = f"exited {node.returncode} after the end of the run"
+        if node.killed:
+            how = f"did not stop within {node.stop_timeout} s of SIGINT, and was killed"
+        error = node.last_error()
+        print(f"run_scenario: {node.name} {how}" + (f": {error}" if error else ""), file=sys.stderr)
+    return code if code != EXIT_OK or not after_end else EXIT_NODE_FAILED
 
 
 def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool) -> int:
@@ -407,12 +412,6 @@ def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
         print(f"{label}: {run_dir / name}")
     for fallback in found:
         print(f"run_scenario: {fallback.line()}", file=sys.stderr)
-    for name in graph.dead_after_end:
-        print(
-            f"run_scenario: {name} exited {graph.node(name).returncode} after the end of the "
-            "run; the run is complete",
-            file=sys.stderr,
-        )
     if graph.dead:
         print(
             f"run_scenario: controller died mid-run (exit {graph.node('controller').returncode}); "
