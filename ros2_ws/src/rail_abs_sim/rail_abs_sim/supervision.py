@@ -7,7 +7,7 @@ Between the controller and the valves sit three rules (model.md §7, graph.md):
   valve then follows the driver's demand for the period, as when the command is stale. A
   command above the demand is *clamped* to it (the WSP may only take pressure away). Both are
   counted, and raise one event per burst (the first of a run of bad commands).
-- **Stale command.** When the newest accepted command answers a state older than
+- **Stale command.** When the newest command, accepted or refused, answers a state older than
   `command_timeout`, every valve returns to the driver's demand until a fresh command arrives.
 - **Vent timer.** An axle whose command stays below `vent_fraction` x demand for longer than
   `max_vent_time` returns to the driver's demand until its command rises again.
