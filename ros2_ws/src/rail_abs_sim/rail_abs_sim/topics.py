@@ -1,4 +1,5 @@
-"""The topic contract of graph.md: names (relative, so a namespace separates runs) and types."""
+"""The topic contract (README, "ROS 2 nodes"): names, relative so that a namespace separates
+runs, and types."""
 
 from __future__ import annotations
 
