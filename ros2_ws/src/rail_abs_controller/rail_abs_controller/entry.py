@@ -13,7 +13,8 @@ and they stay pending until `entry` has its handlers in place and unblocks them.
 otherwise (`ros2 run`), a node has them unblocked from the first, and this is a no-op.
 
 With RAIL_ABS_START_GATE set, the runner's nodes also wait, once imported, for the ROS domain
-to join, which the runner sends on their stdin once it has claimed it (`pass_gate`).
+to join: each says that it is at the gate (AT_GATE on stdout), and the runner, once it has
+claimed the domain and every node is there, sends the domain id on their stdin (`pass_gate`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from collections.abc import Callable
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 START_GATE = "RAIL_ABS_START_GATE"  # set by the runner: wait for the domain id on stdin
+AT_GATE = "rail-abs: imported, at the start gate"  # the node's line when it waits there
 
 
 def _interrupt(_signum: int, _frame: object) -> None:
@@ -36,6 +38,7 @@ def pass_gate() -> bool:
     """Wait for the runner's line on stdin, the ROS domain to join; False when it closes the
     gate instead (the domain was refused). The node has imported everything by now, so that
     its start-up overlaps the runner's claim of the domain (rail_abs_sim.graph.claimed_graph)."""
+    print(AT_GATE, flush=True)
     line = sys.stdin.readline().strip()
     if not line:
         return False

@@ -2,10 +2,18 @@
 
 Two graphs in one domain hear each other, and each corrupts the other's run. A run therefore
 claims its domain before any node starts: it takes an exclusive lock on the domain's lock file
-(held until the run is over, released by the kernel if the runner dies), then listens for
-`PROBE_TIME` s for nodes already in the domain (a graph not started by a runner, or the nodes of
-a killed one still stopping). A requested domain that is locked or inhabited is refused; without
-a request, the runner takes the first free one.
+(held until the run is over, released by the kernel if the runner dies), then looks for DDS
+participants already in the domain (a graph not started by a runner, or the nodes of a killed
+one still stopping). A requested domain that is locked or inhabited is refused; without a
+request, the runner takes the first free one.
+
+The look is at the domain's UDP ports. Every RTPS participant (Fast DDS, Jazzy's default, and
+any other that uses participant indices) binds the well-known unicast ports of its domain, so
+a domain none of whose ports is bound on this host has no participant here, and is free at
+once. Where one is bound, the runner listens `PROBE_TIME` s for the nodes, to name them: a
+participant that has been up for a while announces itself only every 3 s. A participant that
+binds no well-known port (Cyclone DDS without a participant index) is not seen by the look; if
+it publishes on a topic of the run, the plant and the recorder find it (nodes/foreign.py).
 """
 
 from __future__ import annotations
@@ -23,12 +31,18 @@ import rclpy
 from rclpy.context import Context
 from rclpy.signals import SignalHandlerOptions
 
+from rail_abs_sim.dds_shm import remove_dead_ports
+
 DOMAIN_IDS = range(0, 102)  # what Fast DDS supports on one host (UDP port arithmetic)
 AUTO_DOMAIN_IDS = range(1, 101)  # where the runner looks for a free one
 LOCK_DIR = Path(tempfile.gettempdir()) / "rail-abs-domains"
-PROBE_TIME = 3.5  # wall time to listen for nodes already in a domain: Fast DDS participants
-# announce themselves every 3 s, and a new one took from 0.06 to 2.5 s to find an old one (s)
+PROBE_TIME = 3.5  # wall time to listen for the nodes in a domain whose ports are bound: Fast DDS
+# participants announce themselves every 3 s, and a new one took 0.2 to 3.0 s to find an old one (s)
 PROBE_NODE = "rail_abs_domain_probe"
+# RTPS 2.x, 9.6.1.1: the ports of domain d are PB + DG d + offset, for offsets below DG
+RTPS_PORT_BASE = 7400  # PB
+RTPS_DOMAIN_GAIN = 250  # DG
+UDP_TABLES = (Path("/proc/net/udp"), Path("/proc/net/udp6"))  # Linux: bound UDP sockets
 
 
 class DomainError(RuntimeError):
@@ -51,15 +65,13 @@ def claimed_domain(requested: int | None, probe_time: float = PROBE_TIME) -> Ite
                 raise DomainError(f"--domain-id = {requested}: {_holder(requested)}")
             continue
         with lock:
-            nodes = domain_nodes(domain_id, probe_time)
-            if not nodes:
+            occupant = domain_occupant(domain_id, probe_time if requested is not None else 0.0)
+            if occupant is None:
+                remove_dead_ports(domain_ports(domain_id))  # see rail_abs_sim.dds_shm
                 yield domain_id
                 return
             if requested is not None:
-                msg = (
-                    f"--domain-id = {requested}: the domain has ROS nodes already, {nodes}; "
-                    "stop them or choose another --domain-id"
-                )
+                msg = f"--domain-id = {requested}: {occupant}; stop them or choose another one"
                 raise DomainError(msg)
     msg = f"no free ROS domain among {AUTO_DOMAIN_IDS[0]}-{AUTO_DOMAIN_IDS[-1]}"
     raise DomainError(msg)
@@ -90,6 +102,48 @@ def _holder(domain_id: int) -> str:
     path = lock_path(domain_id)
     pid = path.read_text().strip() if path.exists() else "?"
     return f"another run holds it (process {pid or '?'}, lock {path}); choose another --domain-id"
+
+
+def domain_occupant(domain_id: int, probe_time: float = PROBE_TIME) -> str | None:
+    """What is in the domain on this host already, in words, or None when it is free.
+    probe_time: how long to listen for the nodes' names where a port is bound (0: a bound port
+    is enough). Where the kernel's port tables cannot be read, only the listen can tell."""
+    ports = bound_domain_ports(domain_id)
+    if ports == []:
+        return None
+    listen = PROBE_TIME if ports is None else probe_time
+    nodes = domain_nodes(domain_id, listen) if listen > 0 else []
+    if nodes:
+        return f"the domain has ROS nodes already, {nodes}"
+    if ports is None:
+        return None
+    return (
+        f"the domain's UDP ports {ports} are bound: DDS participants without ROS nodes, or "
+        "nodes still starting or stopping"
+    )
+
+
+def domain_ports(domain_id: int) -> range:
+    """The UDP ports that RTPS gives the participants of a domain."""
+    base = RTPS_PORT_BASE + RTPS_DOMAIN_GAIN * domain_id
+    return range(base, base + RTPS_DOMAIN_GAIN)
+
+
+def bound_domain_ports(domain_id: int) -> list[int] | None:
+    """The domain's UDP ports bound on this host (any address), or None where the kernel's
+    tables cannot be read (then only the listen can tell)."""
+    tables = [table for table in UDP_TABLES if table.exists()]  # udp6: where IPv6 is on
+    try:
+        bound = {port for table in tables for port in _bound_ports(table)}
+    except OSError:
+        return None
+    return sorted(bound.intersection(domain_ports(domain_id))) if tables else None
+
+
+def _bound_ports(table: Path) -> list[int]:
+    """The local ports of /proc/net/udp{,6}: the second field of each row is ADDRESS:PORT."""
+    rows = table.read_text().splitlines()[1:]
+    return [int(row.split()[1].rsplit(":", 1)[1], 16) for row in rows if row.strip()]
 
 
 def domain_nodes(domain_id: int, listen: float = PROBE_TIME) -> list[str]:

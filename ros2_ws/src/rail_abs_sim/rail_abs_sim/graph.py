@@ -32,12 +32,14 @@ from ament_index_python.packages import (
 from rail_abs_sim.domain import DomainError, claimed_domain
 
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
+GATE_TIMEOUT = 120.0  # wall time for every node to import and reach its start gate (s)
 DEPARTURE_TIME = 0.1  # wall time for the other nodes to take in one node's exit (s)
 SOURCES = ("plant", "player")  # the nodes a run's messages start from
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 PROGRESS_PREFIX = "progress:"
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 START_GATE = "RAIL_ABS_START_GATE"  # set: a node waits for its domain id on stdin (entry.py)
+AT_GATE = "rail-abs: imported, at the start gate"  # a node's line there (entry.AT_GATE)
 RUN_OVER = " run over: "  # in the plant's log line at the end of the run
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -64,15 +66,27 @@ class NodeProcess:
     stopped_by_runner: bool = False
     killed: bool = False  # it did not stop on SIGINT within stop_timeout
     pump: threading.Thread | None = None
+    at_gate: threading.Event = field(default_factory=threading.Event)  # its AT_GATE line came
 
     def start(self, env: dict[str, str], on_line: Any = None) -> None:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         log = self.log.open("w")
         self.process = start_with_stop_signals_blocked(self.argv, env, gated=START_GATE in env)
+
+        def watch(line: str) -> None:
+            if line.startswith(AT_GATE):
+                self.at_gate.set()
+            elif on_line is not None:
+                on_line(line)
+
         self.pump = threading.Thread(
-            target=_pump, args=(self.process.stdout, log, on_line), daemon=True
+            target=_pump, args=(self.process.stdout, log, watch), daemon=True
         )
         self.pump.start()
+
+    def reached_gate(self) -> bool:
+        """At its start gate, or past waiting for it: exited (a death the graph reports)."""
+        return self.at_gate.is_set() or self.returncode is not None
 
     @property
     def returncode(self) -> int | None:
@@ -199,7 +213,17 @@ class Graph:
             node.start(self.env, self.watch if node.name in SOURCES else None)
 
     def release(self, domain_id: int | None) -> None:
-        """Let every gated node join the domain (None: tell them the run does not start)."""
+        """Let every gated node join the domain, all at once when each has reached its gate
+        (None: tell them the run does not start). Nodes that joined a domain one by one, as
+        each had imported, lost every command from the controller to the plant in 13 of 35
+        runs here (Fast DDS 2.14: the plant's subscription had matched the controller's
+        publisher, and no sample came); released together, none of 8 did, nor any run of the
+        test suite, which always released them together (docs/benchmarks.md)."""
+        deadline = time.monotonic() + GATE_TIMEOUT
+        while domain_id is not None and not all(n.reached_gate() for n in self.nodes):
+            if self.interrupted or time.monotonic() > deadline:
+                break  # the nodes still importing get the domain when they are done
+            time.sleep(0.01)
         for node in self.nodes:
             node.release(domain_id)
 
@@ -339,10 +363,10 @@ class Progress:
 def claimed_graph(graph: Graph, requested: int | None) -> Iterator[int]:
     """Start the graph's nodes, claim a ROS domain while they import, and release them into it.
 
-    The claim listens PROBE_TIME s for nodes in the domain; the nodes' start-up takes about as
-    long, and they wait at their start gate (rail_abs_controller.entry) until the domain is
-    theirs. Where it is refused (DomainError), the gates close and the nodes exit without
-    having joined any domain."""
+    The nodes import while the runner claims the domain (at most a look at its UDP ports,
+    and where one is bound a listen of PROBE_TIME s for the nodes there), and wait at their
+    start gate (rail_abs_controller.entry) until the domain is theirs. Where it is refused
+    (DomainError), the gates close and the nodes exit without having joined any domain."""
     graph.start()
     try:
         with claimed_domain(requested) as domain_id:

@@ -36,10 +36,7 @@ from typing import Any
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import PARAMS_PREFIX, check_plugin
-from rail_abs_sim.bag import read_bag
-from rail_abs_sim.bag.errors import BagReadError
 from rail_abs_sim.domain import DomainError
-from rail_abs_sim.faults import add_to_summary, fallbacks
 from rail_abs_sim.graph import (
     STOP_TIMEOUT,
     Graph,
@@ -63,7 +60,9 @@ EXIT_FALLBACK = 5
 EXIT_INTERRUPTED = 130
 CONTROLLER_STOP_TIMEOUT = 3.0  # wall time the controller gets to stop: a hung plugin never does (s)
 DT_RANGE = (1e-5, 0.1)  # what a scenario's control.dt allows (s)
-REPORT_MODULE = "rail_abs_sim.run_report"  # imported while the domain is claimed (main)
+# the report's modules (bag reading, analysis, plotting) take a second or more to import: they
+# are imported while the nodes start and the domain claim waits (run), not before
+REPORT_MODULES = ("rail_abs_sim.bag", "rail_abs_sim.faults", "rail_abs_sim.run_report")
 
 
 class RunArgumentError(ValueError):
@@ -315,8 +314,6 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
-    # the report's plotting takes a second or more to import: meanwhile the domain claim waits
-    threading.Thread(target=importlib.import_module, args=(REPORT_MODULE,), daemon=True).start()
     try:
         scenario, run_dir = prepare(args)
         make_run_dir(run_dir)
@@ -324,7 +321,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ScenarioError, ControllerError, RunArgumentError, DomainError) as exc:
         print(f"run_scenario: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (RunnerError, BagReadError, OSError) as exc:
+    except (RunnerError, OSError) as exc:
         print(f"run_scenario: error: {exc}", file=sys.stderr)
         return EXIT_NODE_FAILED
 
@@ -342,6 +339,7 @@ def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
         args.sched_priority,
     )
     graph = Graph(nodes, isolated_env(None), Progress(sys.stderr, args.quiet))
+    threading.Thread(target=import_report_modules, daemon=True).start()
     with signals_to(graph):
         try:
             with claimed_graph(graph, args.domain_id) as domain_id:
@@ -357,6 +355,11 @@ def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
         except DomainError:
             shutil.rmtree(run_dir, ignore_errors=True)  # nothing ran: nothing to keep
             raise
+
+
+def import_report_modules() -> None:
+    for module in REPORT_MODULES:
+        importlib.import_module(module)
 
 
 def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool) -> int:
@@ -379,16 +382,22 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
         return EXIT_NODE_FAILED
     recorder = graph.node("recorder")
     recorder_rc = recorder.wait(STOP_TIMEOUT)  # it has ended: the bag is done
-    others = {n: rc for n, rc in graph.stop_in_order().items() if n != "recorder"}
+    stopping = StopInOrder(graph)  # the other nodes stop while the report is written
+    stopping.start()
     print("", file=sys.stderr)
     if recorder_rc != 0:
+        stopping.join()
         print(
             f"run_scenario: recorder exit {recorder_rc}: {recorder.last_error() or 'see its log'}; "
             f"logs in {run_dir / 'logs'}; {bag_state(bag)}",
             file=sys.stderr,
         )
         return EXIT_NODE_FAILED
-    code = report(graph, run_dir, scenario, allow_fallback)
+    try:
+        code = report(graph, run_dir, scenario, allow_fallback)
+    finally:
+        stopping.join()
+    others = {n: rc for n, rc in stopping.codes.items() if n != "recorder"}
     after_end = [graph.node(n) for n, rc in others.items() if rc != 0 and n not in graph.dead]
     for node in after_end:  # the run and its bag are complete: the node failed all the same
         how = f"exited {node.returncode} after the end of the run"
@@ -399,11 +408,29 @@ def finish(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
     return code if code != EXIT_OK or not after_end else EXIT_NODE_FAILED
 
 
+class StopInOrder(threading.Thread):
+    """Graph.stop_in_order in a thread of its own; codes: each node's exit status."""
+
+    def __init__(self, graph: Graph) -> None:
+        super().__init__(name="stop-in-order", daemon=True)
+        self.graph = graph
+        self.codes: dict[str, int] = {}
+
+    def run(self) -> None:
+        self.codes = self.graph.stop_in_order()
+
+
 def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool) -> int:
     """The summary, with every fault and fallback named, and the exit status they give."""
-    from rail_abs_sim.run_report import write_run_report  # noqa: PLC0415 - see REPORT_MODULE
+    # see REPORT_MODULES
+    from rail_abs_sim.bag import BagReadError, read_bag  # noqa: PLC0415
+    from rail_abs_sim.faults import add_to_summary, fallbacks  # noqa: PLC0415
+    from rail_abs_sim.run_report import write_run_report  # noqa: PLC0415
 
-    bag = read_bag(run_dir / "bag")
+    try:
+        bag = read_bag(run_dir / "bag")
+    except BagReadError as exc:
+        raise RunnerError(str(exc)) from exc
     summary = write_run_report(run_dir, scenario, bag)
     found = fallbacks(bag)
     add_to_summary(run_dir, found)
