@@ -185,13 +185,22 @@ def spin_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) 
     return run_node(make_node, spin, args)
 
 
+# A node reads its parameters once, at start (the plant its scenario and step, the controller
+# host its plugin and the plugin's parameters): a change in mid-run would make the run other
+# than its recorded parameters say. So they are read-only, and `ros2 param set` is refused
+# ("parameter ... cannot be set because it is read-only") instead of being silently ignored.
+READ_ONLY = True
+
+
 def declare_float(
     node: Node, name: str, default: float, description: str, lo: float, hi: float
 ) -> float:
-    """Declare a float parameter whose descriptor carries its meaning and range."""
+    """Declare a float parameter whose descriptor carries its meaning and range (read-only,
+    as every parameter of the nodes: READ_ONLY says why)."""
     descriptor = ParameterDescriptor(
         description=description,
         floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi, step=0.0)],
+        read_only=READ_ONLY,
     )
     return float(node.declare_parameter(name, float(default), descriptor).value)
 
@@ -201,19 +210,20 @@ def declare_int(node: Node, name: str, default: int, description: str, lo: int, 
     descriptor = ParameterDescriptor(
         description=description,
         integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)],
+        read_only=READ_ONLY,
     )
     return int(node.declare_parameter(name, int(default), descriptor).value)
 
 
 def declare_str(node: Node, name: str, default: str, description: str) -> str:
     """Declare a string parameter with a description."""
-    descriptor = ParameterDescriptor(description=description)
+    descriptor = ParameterDescriptor(description=description, read_only=READ_ONLY)
     return str(node.declare_parameter(name, default, descriptor).value)
 
 
 def declare_bool(node: Node, name: str, default: bool, description: str) -> bool:
     """Declare a boolean parameter with a description."""
-    descriptor = ParameterDescriptor(description=description)
+    descriptor = ParameterDescriptor(description=description, read_only=READ_ONLY)
     return bool(node.declare_parameter(name, default, descriptor).value)
 
 

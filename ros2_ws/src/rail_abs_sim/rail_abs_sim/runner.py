@@ -1,6 +1,7 @@
 """Run one scenario through the node graph: each node its own process, in a ROS domain of its own.
 
-    run_scenario SCENARIO.yaml [--out RUN_DIR] [--controller NAME] [--mode lockstep|realtime]
+    run_scenario SCENARIO.yaml [--out RUN_DIR] [--controller NAME] [--param KEY=VALUE ...]
+                 [--mode lockstep|realtime]
                  [--dt S] [--domain-id N] [--sched-priority P] [--allow-fallback]
 
 The runner validates every input before it starts anything: the scenario (parsed once; the
@@ -208,6 +209,13 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         help="controller plugin (entry-point name or module:Class), in place of the scenario's",
     )
     parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a parameter of the controller plugin, in place of the scenario's (repeatable)",
+    )
+    parser.add_argument(
         "--dt", type=float, help=f"control period, in place of the scenario's; {DT_RANGE} (s)"
     )
     parser.add_argument(
@@ -282,6 +290,24 @@ def with_dt(scenario: Scenario, value: float | None) -> Scenario:
     return scenario.replace(dt=value, max_substep=min(scenario.max_substep, value))
 
 
+def with_params(scenario: Scenario, pairs: Sequence[str]) -> Scenario:
+    """The scenario with --param KEY=VALUE pairs over its controller's parameters."""
+    if scenario.controller is None:
+        raise RunArgumentError("--param: the scenario has no controller (choose one, --controller)")
+    params = dict(scenario.controller_params)
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not key or not math.isfinite(value):
+            msg = f"--param {pair!r}: expected KEY=VALUE with a finite number as VALUE"
+            raise RunArgumentError(msg)
+        params[key] = value
+    return scenario.replace(controller_params=params)
+
+
 def default_run_dir(scenario: Scenario) -> Path:
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{scenario.name}-{stamp}"
@@ -305,6 +331,8 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, Path]:
     scenario = load_scenario(args.scenario)
     if args.controller is not None:  # its parameters at their defaults
         scenario = scenario.replace(controller=args.controller, controller_params={})
+    if args.param:
+        scenario = with_params(scenario, args.param)
     check_controller(scenario)
     for error in (dt_error(args.dt, scenario), sched_priority_error(args.sched_priority)):
         if error is not None:

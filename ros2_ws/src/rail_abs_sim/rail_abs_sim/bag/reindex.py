@@ -38,6 +38,7 @@ from ruamel.yaml import YAML
 
 from .errors import BagError, BagReadError, BagWriteError
 from .mcapscan import McapScan
+from .writer import ROS_DISTRO
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -288,7 +289,7 @@ def _information(name: str, copy: _Copy) -> dict[str, Any]:
             },
         ],
         "custom_data": None,
-        "ros_distro": "rosbags",
+        "ros_distro": ROS_DISTRO,
     }
 
 

@@ -1,7 +1,9 @@
 """BagWriter: rosbag2 version 9 bags with MCAP storage and zstd chunk compression, via rosbags.
 
 The recorder node calls it with raw CDR bytes from rclpy raw subscriptions. The schemas keep the
-.msg comments (msgdef) and every topic carries offered_qos_profiles, which rosbag2 requires.
+.msg comments (msgdef). Every channel carries what rosbag2's MCAP storage plugin (Jazzy) writes
+in its metadata, `offered_qos_profiles` and `topic_type_hash` (RIHS01), and both the
+serialized metadata in the MCAP file and metadata.yaml say `ros_distro: jazzy`.
 Every chunk carries the CRC-32 of its uncompressed records, which rosbags' MCAP storage leaves 0
 ("no CRC"): readers verify it, so a flipped bit cannot change a value unnoticed.
 """
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Mapping
+from io import BytesIO
 from pathlib import Path
 from types import MappingProxyType, TracebackType
 from typing import Self
@@ -24,7 +27,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
 from rosbags.typesys import TypesysError
 
 from .errors import BagExistsError, BagWriteError
@@ -36,6 +39,8 @@ BEST_EFFORT_TOPICS = frozenset({"/clock"})
 # uncompressed_crc of a Chunk record: after opcode (1), record length (8), message start and end
 # time (8 + 8) and uncompressed size (8), in bytes from the start of the record.
 CHUNK_CRC_OFFSET = 33
+ROS_DISTRO = "jazzy"  # the distribution these bags are written for (metadata.yaml's ros_distro)
+WRITTEN_DISTRO = "ros_distro: rosbags"  # what rosbags 0.11.9 writes in its place
 
 
 class _CrcMcapWriter(McapWriter):
@@ -44,6 +49,27 @@ class _CrcMcapWriter(McapWriter):
     rosbags writes the chunk record with CRC 0 and offers no option for it; the CRC of the
     uncompressed records is written into that field once the record is on disk.
     """
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        """The channel as rosbag2's MCAP plugin writes it: the QoS profiles and the type hash."""
+        metadata = BytesIO()
+        for key, value in (
+            ("offered_qos_profiles", offered_qos_profiles),
+            ("topic_type_hash", connection.digest),
+        ):
+            write_string(metadata, key)
+            write_string(metadata, value)
+        serialization_format = connection.ext.serialization_format  # type: ignore[union-attr]
+        channel = Channel(
+            connection.id, connection.msgtype, connection.topic, serialization_format,
+            metadata.getvalue(),
+        )  # fmt: skip
+        self.channels.append(channel)
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, channel, self.schemas)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, with_distro(metadata))
 
     def close_chunk(self) -> None:
         crc = zlib.crc32(self.chunk.bio.getbuffer())
@@ -56,11 +82,24 @@ class _CrcMcapWriter(McapWriter):
 
 
 class _Writer(Writer):
-    """rosbags' rosbag2 writer with _CrcMcapWriter as its MCAP storage."""
+    """rosbags' rosbag2 writer with _CrcMcapWriter as its MCAP storage, and ROS_DISTRO in
+    metadata.yaml."""
 
     STORAGE_PLUGINS = MappingProxyType(
         {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _CrcMcapWriter}
     )
+
+    def close(self) -> None:
+        super().close()
+        metadata = self.path / "metadata.yaml"
+        metadata.write_text(with_distro(metadata.read_text()))
+
+
+def with_distro(metadata: str) -> str:
+    """rosbags' metadata text with ROS_DISTRO as its ros_distro (one line of it, exactly)."""
+    if metadata.count(WRITTEN_DISTRO) != 1:
+        raise BagWriteError(f"metadata of rosbags has no single {WRITTEN_DISTRO!r} line")
+    return metadata.replace(WRITTEN_DISTRO, f"ros_distro: {ROS_DISTRO}")
 
 
 def qos_profile(
