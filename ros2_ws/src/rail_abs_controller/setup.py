@@ -11,6 +11,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
     install_requires=["setuptools"],
+    tests_require=["pytest"],  # colcon test runs test/ with pytest
     zip_safe=True,
     maintainer="rail-abs developers",
     maintainer_email="dev@rail-abs.example.org",

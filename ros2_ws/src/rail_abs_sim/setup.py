@@ -75,6 +75,7 @@ setup(
     ],
     ext_modules=compiled_model(),
     install_requires=["setuptools"],
+    tests_require=["pytest"],  # colcon test runs test/ with pytest
     zip_safe=False,
     maintainer="rail-abs developers",
     maintainer_email="dev@rail-abs.example.org",

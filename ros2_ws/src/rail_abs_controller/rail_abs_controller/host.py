@@ -48,6 +48,7 @@ from rail_abs_controller.ros import (
     declare_sched_priority,
     declare_str,
     demand_holds,
+    qos_for,
     spin_node,
     stamp_ns,
     stamp_seconds,
@@ -145,7 +146,8 @@ class ControllerHost(Node):
         }
         for source, (msg_type, topic) in sources.items():
             self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
-        self.create_subscription(BrakeDemand, "rail/brake/demand", self._on_demand, LOSSLESS_QOS)
+        demand = "rail/brake/demand"
+        self.create_subscription(BrakeDemand, demand, self._on_demand, qos_for(demand))
         declare_sched_priority(self)
         check_overrides(self)
         self.get_logger().info(

@@ -36,6 +36,25 @@ LOSSLESS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+# The same, transient-local: a subscriber that joins late still gets every message sent so far
+# (the ROS convention for what is published once, or seldom, like a map).
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=LOSSLESS_QOS.depth,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+# The QoS of each topic of the contract (relative names), for publishers and subscribers
+# alike; a topic not named here streams with LOSSLESS_QOS. The brake demand is sent once, or
+# where it changes, so it is latched: a controller started after it still gets it. /clock is
+# reliable so that the recorder has every tick, which rclpy's best-effort clock subscription
+# (use_sim_time) accepts as well.
+TOPIC_QOS: dict[str, QoSProfile] = {"rail/brake/demand": LATCHED_QOS}
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """The QoS profile of a topic of the contract (TOPIC_QOS)."""
+    return TOPIC_QOS.get(topic.lstrip("/"), LOSSLESS_QOS)
 
 
 def stamp_ns(stamp: Any) -> int:

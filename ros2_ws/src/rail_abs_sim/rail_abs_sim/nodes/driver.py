@@ -25,6 +25,7 @@ from rail_abs_controller.ros import (
     declare_int,
     declare_str,
     demand_holds,
+    qos_for,
     run_node,
     stamp_seconds,
     wait_for_subscribers,
@@ -51,7 +52,7 @@ class Driver(Node):
             self, "every_step", False, "answer every state, not only where the demand changes"
         )
         self._last: BrakeDemand | None = None
-        self._pub = self.create_publisher(BrakeDemand, topics.DEMAND, LOSSLESS_QOS)
+        self._pub = self.create_publisher(BrakeDemand, topics.DEMAND, qos_for(topics.DEMAND))
         self._states = self.create_subscription(
             TruthState, topics.TRUTH, self._answer, LOSSLESS_QOS
         )

@@ -45,6 +45,7 @@ from rail_abs_controller.ros import (
     declare_str,
     demand_holds,
     note_stop_signals,
+    qos_for,
     run_node,
     stamp_ns,
     take_newest,
@@ -190,7 +191,9 @@ class PlantNode(Node):
         self.create_subscription(
             BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS, raw=True
         )
-        self.create_subscription(BrakeDemand, topics.DEMAND, self._on_demand, LOSSLESS_QOS)
+        self.create_subscription(
+            BrakeDemand, topics.DEMAND, self._on_demand, qos_for(topics.DEMAND)
+        )
         self._sent_wall: dict[int, float] = {}
         self._latency: dict[int, float] = {}
         self._names = {t: self.resolve_topic_name(t) for t in topics.PLANT_TOPICS}

@@ -26,6 +26,7 @@ from rail_abs_controller.ros import (
     declare_bool,
     declare_float,
     declare_str,
+    qos_for,
     run_node,
     stamp_ns,
 )
@@ -80,7 +81,7 @@ class Player(Node):
         self._answered: set[int] = set()
         self._published = {t: 0 for t in (*REPLAYED, topics.SIM_STATUS)}
         self._pubs = {
-            t: self.create_publisher(message_class(topics.TYPES[t]), t, LOSSLESS_QOS)
+            t: self.create_publisher(message_class(topics.TYPES[t]), t, qos_for(t))
             for t in (*REPLAYED, topics.SIM_STATUS)
         }
         self.create_subscription(BrakeCommand, topics.COMMAND, self._on_command, LOSSLESS_QOS)

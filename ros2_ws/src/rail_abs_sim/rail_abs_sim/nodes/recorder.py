@@ -24,7 +24,6 @@ from rclpy.serialization import deserialize_message
 
 from rail_abs_controller.cdr import FieldReader
 from rail_abs_controller.ros import (
-    LOSSLESS_QOS,
     MessageLoop,
     declare_bool,
     declare_float,
@@ -32,6 +31,7 @@ from rail_abs_controller.ros import (
     declare_sched_priority,
     declare_str,
     note_stop_signals,
+    qos_for,
     run_node,
 )
 from rail_abs_msgs.msg import BrakeCommand, ControlTiming, SimStatus
@@ -106,11 +106,13 @@ class Recorder(Node):
         self._names = {topic: topics.resolved(topic, namespace) for topic in topics.TYPES}
         for topic, msgtype in topics.TYPES.items():
             name = self._names[topic]
-            self.bag.add_topic(
-                name, msgtype, qos_profile(history="keep_last", depth=LOSSLESS_QOS.depth)
+            qos = qos_for(topic)
+            offered = qos_profile(
+                history="keep_last", depth=qos.depth, durability=qos.durability.name.lower()
             )
+            self.bag.add_topic(name, msgtype, offered)
             self.create_subscription(
-                message_class(msgtype), topic, self._writer_for(name, topic), LOSSLESS_QOS, raw=True
+                message_class(msgtype), topic, self._writer_for(name, topic), qos, raw=True
             )
 
     def destroy_node(self) -> None:

@@ -1,0 +1,90 @@
+"""QoS per topic (issue 14): one table (rail_abs_controller.ros.TOPIC_QOS) that the nodes use and
+the README shows, and the brake demand latched, so that a subscriber that joins after the
+demand was sent still gets it."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from rail_abs_controller.ros import qos_for
+from rail_abs_sim import topics
+from rail_abs_sim.runner import EXIT_INTERRUPTED, EXIT_OK
+from support.graph_run import MID_RUN_DT, start_graph, wait_for_sim_time
+from support.ros_env import REPO, isolated_env
+
+README = REPO / "README.md"
+ROW = re.compile(r"^\| `([^`]+)` \| [^|]+ \| [^|]+ \| ([^|]+) \|$", re.MULTILINE)
+# joins the run's domain late, with a latched subscription, and prints the first demand it gets
+LATE_SUBSCRIBER = """
+import json, rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rail_abs_msgs.msg import BrakeDemand
+rclpy.init()
+node = rclpy.create_node("late_subscriber")
+got = []
+qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                 reliability=ReliabilityPolicy.RELIABLE,
+                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+node.create_subscription(BrakeDemand, "rail/brake/demand", got.append, qos)
+durability = {}
+import time
+deadline = time.monotonic() + 20.0
+while not got and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.1)
+for topic in ("rail/brake/demand", "rail/truth/state"):
+    infos = node.get_publishers_info_by_topic(topic)
+    durability[topic] = [i.qos_profile.durability.name for i in infos]
+print(json.dumps({"pressures": [m.pressure for m in got], "durability": durability}), flush=True)
+"""
+
+
+def described(qos: QoSProfile) -> str:
+    """A QoS profile as the README's topic table puts it."""
+    reliability = {ReliabilityPolicy.RELIABLE: "reliable"}[qos.reliability]
+    assert qos.history == HistoryPolicy.KEEP_LAST
+    durability = {
+        DurabilityPolicy.VOLATILE: "volatile",
+        DurabilityPolicy.TRANSIENT_LOCAL: "transient-local",
+    }[qos.durability]
+    return f"{reliability}, keep-last {qos.depth}, {durability}"
+
+
+def test_the_readme_table_shows_the_qos_every_node_uses():
+    rows = {topic: text.replace("*", "").strip() for topic, text in ROW.findall(README.read_text())}
+    assert set(rows) == set(topics.TYPES)
+    for topic in topics.TYPES:
+        assert rows[topic] == described(qos_for(topic)), topic
+    assert qos_for(topics.DEMAND).durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_a_subscriber_that_joins_after_the_demand_was_sent_gets_it(tmp_path: Path):
+    out = tmp_path / "run"
+    run = start_graph("paper.yaml", out, "--dt", str(MID_RUN_DT))
+    try:
+        wait_for_sim_time(out, 0.5)  # the driver sent its demand before step 0
+        argv = list(run.args)  # type: ignore[arg-type]
+        late = subprocess.run(
+            [sys.executable, "-c", LATE_SUBSCRIBER],
+            env=isolated_env(int(argv[argv.index("--domain-id") + 1])),
+            capture_output=True, text=True, timeout=90, check=False,
+        )  # fmt: skip
+    finally:
+        run.send_signal(signal.SIGINT)
+        _, stderr = run.communicate(timeout=120)
+    assert late.returncode == 0, late.stderr
+    answer = json.loads(late.stdout)
+    assert answer["pressures"], "the late subscriber got no demand"
+    assert answer["pressures"][0] > 0.0
+    assert answer["durability"]["rail/brake/demand"] == ["TRANSIENT_LOCAL"]
+    assert answer["durability"]["rail/truth/state"] == ["VOLATILE"]
+    assert run.returncode in (EXIT_OK, EXIT_INTERRUPTED), stderr
