@@ -9,3 +9,6 @@ source env.sh
 ruff check .
 mypy --no-incremental --no-error-summary ros2_ws/src/rail_abs_controller/rail_abs_controller ros2_ws/src/rail_abs_sim/rail_abs_sim bench
 python -m pytest "$@"
+# each package's own tests (test/, ament layout), as `colcon test` runs them in a ROS install
+(cd ros2_ws && colcon test --packages-select rail_abs_controller rail_abs_sim \
+  --event-handlers console_cohesion+ && colcon test-result --verbose)
