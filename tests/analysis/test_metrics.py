@@ -182,12 +182,12 @@ MISSING_CASES = {
         ["max_slip", "wheel_lock_events", "vent_cycles"],
     ),
     COMMAND: (
-        ["vent_cycles", "command_latency_p50", "deadline_misses"],
-        ["stopping_distance", "air_consumption"],
+        ["command_latency_p50", "deadline_misses"],
+        ["stopping_distance", "air_consumption", "vent_cycles"],
     ),
     BRAKE: (
-        ["supervision_events", "air_consumption", "vent_time_max"],
-        ["vent_cycles", "stopping_distance"],
+        ["supervision_events", "air_consumption", "vent_time_max", "vent_cycles"],
+        ["stopping_distance", "command_latency_p50"],
     ),
     SIM: (["messages_lost", "end_reason"], ["max_slip", "supervision_events"]),
     TRUTH: (

@@ -5,10 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from rail_abs_sim.analysis.cli import format_value
-from rail_abs_sim.analysis.metrics import MetricParams, MetricsReport, compute_metrics
+from rail_abs_sim.analysis.metrics import (
+    MetricParams,
+    MetricsReport,
+    compute_metrics,
+    reported_threshold,
+)
 from rail_abs_sim.analysis.plots import plot_runs
 from rail_abs_sim.bag import BagData, read_bag
 from rail_abs_sim.model.scenario import Scenario
@@ -22,7 +25,6 @@ END_REASONS = {  # SimStatus.END_*
     5: "interrupted",
 }
 ABS_STATUS = "/rail/abs/status"
-DEFAULT_THRESHOLD = 0.18  # the paper's bang-bang threshold (-)
 SUMMARY_METRICS = (
     "stopping_distance",
     "stopping_time",
@@ -36,27 +38,19 @@ SUMMARY_METRICS = (
 
 def write_run_report(run_dir: Path, scenario: Scenario, bag: BagData | None = None) -> str:
     """Read run_dir/bag (unless given); write summary.md, summary.json, speed_slip.png (the
-    Figure-6-style plot: train and wheel speed, slip and threshold against time) and
+    Figure-6-style plot: train and wheel speed, slip and the controller's own threshold, if it
+    reports one, against time) and
     brake.png; return the table."""
 
     bag = read_bag(run_dir / "bag") if bag is None else bag
-    threshold = controller_threshold(bag)
-    report = compute_metrics(bag, MetricParams(slip_threshold=threshold))
+    threshold = reported_threshold(bag)  # the controller's own; None: it has none
+    params = MetricParams() if threshold is None else MetricParams(slip_threshold=threshold)
+    report = compute_metrics(bag, params)
     table = summary_table(report, scenario.name)
     (run_dir / "summary.md").write_text(table + "\n")
     (run_dir / "summary.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
-    plot_runs([bag], [scenario.name], run_dir, threshold=threshold, prefix="")
+    plot_runs([bag], [scenario.name], run_dir, thresholds=[threshold], prefix="")
     return table
-
-
-def controller_threshold(bag: BagData, default: float = DEFAULT_THRESHOLD) -> float:
-    """The slip threshold the controller reported in rail/abs/status (its own, whatever the
-    plugin), or the paper's 0.18 where there is none (ABS off)."""
-    if ABS_STATUS not in bag:
-        return default
-    values = np.asarray(bag[ABS_STATUS]["threshold"], dtype=float)
-    finite = values[np.isfinite(values)]
-    return float(finite[-1]) if finite.size else default
 
 
 def summary_table(report: MetricsReport, name: str) -> str:

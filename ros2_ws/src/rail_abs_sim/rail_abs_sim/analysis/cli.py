@@ -15,7 +15,7 @@ from typing import TextIO
 
 from ..bag.errors import BagError
 from ..bag.reader import BagData, Progress, read_bag
-from .metrics import Metric, MetricParams, MetricsReport, compute_metrics
+from .metrics import Metric, MetricParams, MetricsReport, compute_metrics, reported_threshold
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -27,7 +27,12 @@ def _common_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", type=Path, default=None, help="output folder (default: beside the first bag)"
     )
     parser.add_argument(
-        "--threshold", type=float, default=0.18, help="slip threshold (-), default 0.18"
+        "--threshold",
+        type=float,
+        default=None,
+        help="slip threshold (-) for the metrics and the plots' line; default: the metrics "
+        f"count slip above {MetricParams().slip_threshold}, and each plot draws the threshold "
+        "its controller reported, if any",
     )
     parser.add_argument(
         "--v-min", type=float, default=0.5, help="speed above which slip and locks count (m/s)"
@@ -53,7 +58,7 @@ def _common_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _params(args: argparse.Namespace) -> MetricParams:
     return MetricParams(
-        slip_threshold=args.threshold,
+        slip_threshold=MetricParams().slip_threshold if args.threshold is None else args.threshold,
         v_min=args.v_min,
         flange_clearance=args.flange_clearance,
         mass=args.mass,
@@ -169,7 +174,8 @@ def _plots(
         return []
     from .plots import plot_runs  # noqa: PLC0415  (matplotlib only when plotting)
 
-    return plot_runs(bags, labels, out, threshold=args.threshold, prefix=prefix)
+    thresholds = [reported_threshold(b) if args.threshold is None else args.threshold for b in bags]
+    return plot_runs(bags, labels, out, thresholds=thresholds, prefix=prefix)
 
 
 def _default_out(bag: Path, kind: str) -> Path:

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..bag.reader import BagData, TopicSeries
+from ..supervision import SupervisionParams
 from . import sim_status
 from .errors import MissingInputError
 from .ripple import slip_ripple
@@ -35,7 +36,6 @@ TIMING = "/rail/sim/timing"
 SIM = sim_status.SIM
 GRAVITY = 9.80665  # m/s^2
 ATMOSPHERE = 101_325.0  # Pa
-MODE_VENT = 2
 EVENT_KINDS = {
     1: "stale_command",
     2: "vent_timeout",
@@ -55,6 +55,7 @@ class MetricParams:
     v_stop: float = 0.01  # speed at which the vehicle counts as stopped (m/s)
     flange_clearance: float = 0.0075  # lateral play before flange contact (m)
     cylinder_volume: float = 0.003  # brake-cylinder volume per axle for the air proxy (m^3)
+    vent_fraction: float = SupervisionParams().vent_fraction  # an axle vents below this x demand
     ripple_window: float = 1.0  # moving-average window the slip ripple is measured against (s)
     deadline: float | None = None  # command deadline (s); None: the control period
     mass: float | None = None  # vehicle mass (kg); None: sum of normal forces / g
@@ -549,14 +550,29 @@ def lateral_metrics(c: _Context) -> list[Metric]:
     ]
 
 
+def reported_threshold(bag: BagData) -> float | None:
+    """The slip threshold the controller reported in AbsStatus (its last finite one), or None
+    where it reports none (a controller without a threshold, or no controller)."""
+    if ABS not in bag:
+        return None
+    values = np.asarray(bag[ABS]["threshold"], dtype=float)
+    finite = values[np.isfinite(values)]
+    return float(finite[-1]) if finite.size else None
+
+
 # --- brake ------------------------------------------------------------------------------------
 
 
 def brake_metrics(c: _Context) -> list[Metric]:
     def vent_mask() -> tuple[np.ndarray, np.ndarray]:
-        command = c.topic(COMMAND)
-        t = stamps(command)
-        return np.asarray(command["mode"]) == MODE_VENT, sample_durations(t)
+        """Per sample and axle, whether the valve the plant applied vented: its command after
+        supervision below vent_fraction x the demand (the supervision's own rule), whatever
+        the controller's modes; and each sample's duration."""
+        brake = c.topic(BRAKE)
+        command = np.asarray(brake["pressure_command"], dtype=float)
+        demand = np.asarray(brake["demand_pressure"], dtype=float)[:, None]
+        venting = (demand > 0.0) & (command < c.params.vent_fraction * demand)
+        return venting, sample_durations(stamps(brake))
 
     def vent_time_total() -> float:
         venting, held = vent_mask()
@@ -578,9 +594,12 @@ def brake_metrics(c: _Context) -> list[Metric]:
 
     return [
         _metric(
-            "vent_time_total", "s", "sum over axles of time commanded MODE_VENT", vent_time_total
+            "vent_time_total",
+            "s",
+            "sum over axles of time venting (applied command < vent_fraction x demand)",
+            vent_time_total,
         ),
-        _metric("vent_cycles", "count", "number of entries into MODE_VENT, all axles", vent_cycles),
+        _metric("vent_cycles", "count", "number of entries into venting, all axles", vent_cycles),
         _metric(
             "vent_time_max",
             "s",
@@ -689,12 +708,24 @@ def control_metrics(c: _Context) -> list[Metric]:
 def wall_timing_metrics(c: _Context) -> list[Metric]:
     """From the plant's ControlTiming (real-time mode): latency on the wall clock."""
 
+    def latencies() -> tuple[np.ndarray, np.ndarray]:
+        timing = c.topic(TIMING)
+        return np.asarray(timing["step"]), np.asarray(timing["latency"], dtype=float)
+
     def wall_latency() -> np.ndarray:
-        latency = np.asarray(c.topic(TIMING)["latency"], dtype=float)
-        answered = latency[np.isfinite(latency)]
+        """The answered steps' latencies after step 0, whose answer waits on the start-up."""
+        step, latency = latencies()
+        answered = latency[(step > 0) & np.isfinite(latency)]
         if answered.size == 0:
-            raise MissingInputError(f"no finite latency in {TIMING}")
+            raise MissingInputError(f"no finite latency after step 0 in {TIMING}")
         return answered
+
+    def first_latency() -> float:
+        step, latency = latencies()
+        first = latency[step == 0]
+        if first.size == 0 or not np.isfinite(first[0]):
+            raise MissingInputError(f"no answer to step 0 in {TIMING}")
+        return float(first[0])
 
     def wall_misses() -> int:
         return int(np.sum(np.asarray(c.topic(TIMING)["deadline_miss"], dtype=bool)))
@@ -703,17 +734,26 @@ def wall_timing_metrics(c: _Context) -> list[Metric]:
         _metric(
             "wall_latency_p50",
             "s",
-            "median ControlTiming.latency (wall clock, NaN = no answer excluded)",
+            "median ControlTiming.latency after step 0 (wall clock, NaN = no answer excluded)",
             lambda: np.percentile(wall_latency(), 50),
         ),
         _metric(
             "wall_latency_p99",
             "s",
-            "99th percentile of ControlTiming.latency",
+            "99th percentile of ControlTiming.latency after step 0",
             lambda: np.percentile(wall_latency(), 99),
         ),
         _metric(
-            "wall_latency_max", "s", "max of ControlTiming.latency", lambda: wall_latency().max()
+            "wall_latency_max",
+            "s",
+            "max of ControlTiming.latency after step 0",
+            lambda: wall_latency().max(),
+        ),
+        _metric(
+            "wall_latency_first",
+            "s",
+            "ControlTiming.latency of step 0, which includes the start-up (apart from the rest)",
+            first_latency,
         ),
         _metric(
             "wall_deadline_misses", "count", "states with ControlTiming.deadline_miss", wall_misses

@@ -18,13 +18,20 @@ from .metrics import BRAKE, TRUTH, axle_slip, stamps
 
 
 def plot_runs(
-    bags: Sequence[BagData], labels: Sequence[str], out_dir: Path, *, threshold: float, prefix: str
+    bags: Sequence[BagData],
+    labels: Sequence[str],
+    out_dir: Path,
+    *,
+    thresholds: Sequence[float | None],
+    prefix: str,
 ) -> list[Path]:
-    """Write the speed/slip figure and the brake figure for the bags overlaid. Returns the paths."""
+    """Write the speed/slip figure and the brake figure for the bags overlaid. thresholds: the
+    slip threshold line of each bag, None for none (a controller that has no threshold).
+    Returns the paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     speed = out_dir / f"{prefix}speed_slip.png"
-    if _plot_speed_slip(bags, labels, speed, threshold):
+    if _plot_speed_slip(bags, labels, speed, thresholds):
         written.append(speed)
     brake = out_dir / f"{prefix}brake.png"
     if _plot_brake(bags, labels, brake):
@@ -33,14 +40,16 @@ def plot_runs(
 
 
 def _plot_speed_slip(
-    bags: Sequence[BagData], labels: Sequence[str], path: Path, threshold: float
+    bags: Sequence[BagData], labels: Sequence[str], path: Path, thresholds: Sequence[float | None]
 ) -> bool:
-    """Train speed and wheel circumferential-equivalent speed, and slip with the threshold."""
-    with_truth = [(bag, label) for bag, label in zip(bags, labels, strict=True) if TRUTH in bag]
+    """Train speed and wheel circumferential-equivalent speed, and slip with each run's
+    threshold, where its controller has one."""
+    runs = zip(bags, labels, thresholds, strict=True)
+    with_truth = [(bag, label, threshold) for bag, label, threshold in runs if TRUTH in bag]
     if not with_truth:
         return False
     figure, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(9, 7))
-    for bag, label in with_truth:
+    for bag, label, threshold in with_truth:
         truth = bag[TRUTH]
         t = stamps(truth)
         lines = top.plot(t, truth["v"], label=f"{label}: train V")
@@ -55,7 +64,10 @@ def _plot_speed_slip(
                 alpha=0.8 if axle == 0 else 0.4,
                 label=f"{label}: axle {axle}",
             )
-    bottom.axhline(threshold, color="red", linestyle="--", label=f"threshold {threshold:g}")
+        if threshold is not None:
+            bottom.axhline(
+                threshold, color=colour, linestyle="--", label=f"{label}: threshold {threshold:g}"
+            )
     top.set_ylabel("speed (m/s)")
     bottom.set_ylabel("slip (-)")
     bottom.set_xlabel("simulated time (s)")
