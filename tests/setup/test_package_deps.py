@@ -2,11 +2,11 @@
 declared is imported, and every key is one rosdep (or the workspace) can resolve.
 
 Fast, no ROS graph: the sources are read with `ast`, package.xml with xml.etree. Imports are
-taken from every .py file of ros2_ws/src/<pkg>/<pkg>/ (runtime: exec_depend) and of
-ros2_ws/src/<pkg>/test/ (the package's own tests: test_depend), at any depth in the file (a lazy
-import inside a function is a dependency too), absolute imports only, by their first name; the
-standard library (sys.stdlib_module_names) and the package itself are left out. Imports made by
-name at run time (importlib.import_module of a string) are not seen.
+taken from every .py file of ros2_ws/src/<pkg>/<pkg>/ and <pkg>/launch/ (runtime: exec_depend)
+and of ros2_ws/src/<pkg>/test/ (the package's own tests: test_depend), at any depth in the file
+(a lazy import inside a function is a dependency too), absolute imports only, by their first
+name; the standard library (sys.stdlib_module_names) and the package itself are left out.
+Imports made by name at run time (importlib.import_module of a string) are not seen.
 
 The valid keys are those of tests/setup/data/rosdep-keys.txt (rosdep's base.yaml and python.yaml,
 and the ROS 2 Jazzy package names), and the packages of this workspace.
@@ -42,6 +42,8 @@ ROSDEP_KEY: dict[str, str | None] = {
     "builtin_interfaces": "builtin_interfaces",
     "rosgraph_msgs": "rosgraph_msgs",
     "ament_index_python": "ament_index_python",
+    "launch": "launch",  # the launch file only
+    "launch_ros": "launch_ros",
     # this workspace's packages (rosdep resolves them from the workspace)
     "rail_abs_msgs": "rail_abs_msgs",
     "rail_abs_controller": "rail_abs_controller",
@@ -63,6 +65,10 @@ ROSDEP_KEY: dict[str, str | None] = {
     # command-line tool, liblz4-dev and lz4, not the Python binding.)
     "lz4": None,  # lz4.frame, the Python binding of LZ4
     "zstandard": None,  # the Python binding of Zstandard
+    # foxglove-sdk (import foxglove, the live view): no rosdep key and no -pip key. The keys
+    # foxglove_bridge, foxglove_msgs and foxglove_sdk_vendor are ROS packages (the C++ bridge,
+    # messages, the SDK's C++ library), none of which installs the Python package.
+    "foxglove": None,
 }
 
 
@@ -115,7 +121,12 @@ def imported_roots(package: str, folder: Path) -> dict[str, list[str]]:
 
 
 def runtime_imports(package: str) -> dict[str, list[str]]:
-    return imported_roots(package, SRC / package / package)
+    """The package's modules, and its launch files (run by `ros2 launch`: exec_depend too)."""
+    roots = dict(imported_roots(package, SRC / package / package))
+    if (SRC / package / "launch").is_dir():
+        for root, places in imported_roots(package, SRC / package / "launch").items():
+            roots[root] = roots.get(root, []) + places
+    return roots
 
 
 def imports_of_tests(package: str) -> dict[str, list[str]]:

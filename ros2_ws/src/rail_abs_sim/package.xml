@@ -11,6 +11,8 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>  <!-- launch/graph.launch.py -->
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>rail_abs_msgs</exec_depend>
   <exec_depend>rail_abs_controller</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

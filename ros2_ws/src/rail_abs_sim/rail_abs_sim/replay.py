@@ -34,13 +34,13 @@ from rail_abs_sim.graph import (
     node_process,
     signals_to,
 )
+from rail_abs_sim.graph_description import plugin_parameters
 from rail_abs_sim.runner import (
     EXIT_BAD_INPUT,
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_NODE_FAILED,
     EXIT_OK,
-    plugin_parameters,
 )
 
 # what the player plays, and the commands the answers are compared with

@@ -3,6 +3,7 @@
     run_scenario SCENARIO.yaml [--out RUN_DIR] [--controller NAME] [--param KEY=VALUE ...]
                  [--mode lockstep|realtime]
                  [--dt S] [--domain-id N] [--sched-priority P] [--allow-fallback]
+                 [--foxglove [PORT]]
 
 The runner validates every input before it starts anything: the scenario (parsed once; the
 nodes get the validated copy in the run folder), the controller and its parameters, --dt, the
@@ -27,16 +28,16 @@ import importlib
 import json
 import math
 import shutil
+import socket
 import subprocess
 import sys
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.errors import ControllerError
-from rail_abs_controller.host import PARAMS_PREFIX, check_plugin
+from rail_abs_controller.host import check_plugin
 from rail_abs_sim.domain import DomainError
 from rail_abs_sim.graph import (
     STOP_TIMEOUT,
@@ -49,6 +50,7 @@ from rail_abs_sim.graph import (
     node_process,
     signals_to,
 )
+from rail_abs_sim.graph_description import LIVE_VIEW_HOST, GraphOptions, run_nodes
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.scenario import Scenario, load_scenario, write_scenario
 
@@ -64,6 +66,8 @@ DT_RANGE = (1e-5, 0.1)  # what a scenario's control.dt allows (s)
 # the report's modules (bag reading, analysis, plotting) take a second or more to import: they
 # are imported while the nodes start and the domain claim waits (run), not before
 REPORT_MODULES = ("rail_abs_sim.bag", "rail_abs_sim.faults", "rail_abs_sim.run_report")
+FOXGLOVE_HOST = LIVE_VIEW_HOST  # where --foxglove serves the live view (nodes/live_view.py)
+FOXGLOVE_PORT = 8765  # --foxglove without a port: Foxglove's default
 
 
 class RunArgumentError(ValueError):
@@ -71,118 +75,21 @@ class RunArgumentError(ValueError):
 
 
 def node_processes(
-    scenario: Scenario,
-    scenario_path: Path,
-    run_dir: Path,
-    mode: str,
-    driver_every_step: bool = False,
-    sched_priority: int = 0,
+    scenario: Scenario, scenario_path: Path, run_dir: Path, options: GraphOptions
 ) -> list[NodeProcess]:
-    """The graph for a scenario (validated, at scenario_path in the run folder), with one params
-    file per node under run_dir/params.
-
-    sched_priority > 0 runs the plant and the controller, whom the lock-step cycle waits on in
-    turn, at that SCHED_FIFO priority, and the recorder one below (recorder_priority). The
-    driver, which answers rarely, keeps the default scheduler."""
-    params_dir = run_dir / "params"
-    params_dir.mkdir(parents=True)
-    has_controller = scenario.controller is not None
-    specs: list[tuple[str, str, str, dict[str, Any], bool]] = []
-    if has_controller:
-        specs.append(
-            (
-                "controller",
-                "rail_abs_controller",
-                "controller_host",
-                {
-                    **controller_parameters(scenario),
-                    "expected_subscribers": 2,  # plant, recorder
-                    "sched_priority": sched_priority,
-                },
-                False,
-            )
-        )
-    specs += [
-        (
-            "driver",
-            "rail_abs_sim",
-            "driver",  # its demand goes to the plant, the recorder and the controller, if any
-            {
-                "scenario": str(scenario_path),
-                "expected_subscribers": 2 + has_controller,
-                "every_step": driver_every_step,
-            },
-            True,
-        ),
-        (
-            "plant",
-            "rail_abs_sim",
-            "plant",
-            {
-                "scenario": str(scenario_path),
-                "mode": mode,
-                "expect_controller": has_controller,
-                "controller_inputs": controller_inputs(scenario),
-                "expect_recorder": True,
-                "stay_after_end": True,
-                "sched_priority": sched_priority,
-            },
-            True,
-        ),
-        # The recorder starts last, so that each writer tends to match it after the nodes that
-        # answer: Fast DDS sends a sample to its readers one after the other, and a send that
-        # wakes a sleeping process costs tens of us here (measured gain: docs/benchmarks.md).
-        # Nothing depends on it: plant, controller and driver wait for the recorder.
-        (
-            "recorder",
-            "rail_abs_sim",
-            "recorder",
-            {
-                "bag": str(run_dir / "bag"),
-                "lockstep": mode == "lockstep" and has_controller,
-                "nice": 10,
-                "sched_priority": recorder_priority(sched_priority),
-            },
-            True,
-        ),
-    ]
+    """The graph for a scenario (validated, at scenario_path in the run folder), as
+    graph_description declares it (the launch file reads the same), with one params file per
+    node under run_dir/params."""
+    (run_dir / "params").mkdir(parents=True)
+    specs = run_nodes(scenario, scenario_path, run_dir / "bag", options)
     nodes = [
-        node_process(run_dir, name, package, exe, params, critical)
-        for name, package, exe, params, critical in specs
+        node_process(run_dir, s.name, s.package, s.executable, dict(s.parameters), s.critical)
+        for s in specs
     ]
     for node in nodes:
         if node.name == "controller":  # holds nothing the bag lacks once the plant has stopped
             node.stop_timeout = CONTROLLER_STOP_TIMEOUT
     return nodes
-
-
-def recorder_priority(sched_priority: int) -> int:
-    """The recorder's SCHED_FIFO priority beside plant and controller at sched_priority: one
-    below, so that it never delays them, yet still at FIFO. Left at the default scheduler, it
-    was starved behind them, fell steps behind, and lost the samples in flight when a node died
-    (a SIGKILLed controller, a SIGTERM to the runner; docs/benchmarks.md)."""
-    return max(sched_priority - 1, 1) if sched_priority else 0
-
-
-def controller_parameters(scenario: Scenario) -> dict[str, Any]:
-    """Controller host parameters from the scenario's controller section."""
-    assert scenario.controller is not None
-    params: dict[str, Any] = {"plugin": scenario.controller}
-    params.update(plugin_parameters(scenario.controller_params))
-    params["wheel_radius"] = float(scenario.params.r0)
-    return params
-
-
-def plugin_parameters(values: Mapping[str, float]) -> dict[str, float]:
-    """A plugin's parameters as the host declares them, under PARAMS_PREFIX."""
-    return {PARAMS_PREFIX + key: float(value) for key, value in values.items()}
-
-
-def controller_inputs(scenario: Scenario) -> str:
-    """The optional inputs the scenario's controller reads, as the plant's parameter wants them."""
-    if scenario.controller is None:
-        return ""
-    return ",".join(sorted(plugin_loader.load(scenario.controller).INPUTS))
 
 
 def check_controller(scenario: Scenario) -> None:
@@ -240,7 +147,46 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         help="exit 0 even where the controller faulted or its commands were refused, stale or "
         "replaced by the driver's demand (they are still named in the summary)",
     )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        type=port_number,
+        metavar="PORT",
+        help=f"serve every topic live to Foxglove at ws://{FOXGLOVE_HOST}:PORT (1-65535, "
+        f"default {FOXGLOVE_PORT}; Open connection, Foxglove WebSocket); put it after the "
+        "scenario, or give the port",
+    )
     return parser.parse_args(argv)
+
+
+def port_number(text: str) -> int:
+    """--foxglove's value as an integer (its range is checked with the other inputs)."""
+    try:
+        return int(text)
+    except ValueError:
+        msg = f"{text!r} is not a port number: give one of 1-65535, or none for {FOXGLOVE_PORT}"
+        raise argparse.ArgumentTypeError(msg) from None
+
+
+def foxglove_error(port: int | None) -> str | None:
+    """The error for --foxglove, or None: a port in [1, 65535] that the live view can listen
+    on. Bound and closed here, with SO_REUSEADDR as the server binds it, so that a port another
+    program listens on is refused before anything starts."""
+    if port is None:
+        return None
+    if not 1 <= port <= 65535:
+        return f"--foxglove = {port} is outside [1, 65535]"
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((FOXGLOVE_HOST, port))
+        except OSError as exc:
+            return (
+                f"--foxglove = {port}: cannot listen on {FOXGLOVE_HOST}:{port} "
+                f"({exc.strerror or exc}); give a free port in [1, 65535]"
+            )
+    return None
 
 
 def fifo_refusal(priority: int) -> str | None:
@@ -334,7 +280,11 @@ def prepare(args: argparse.Namespace) -> tuple[Scenario, Path]:
     if args.param:
         scenario = with_params(scenario, args.param)
     check_controller(scenario)
-    for error in (dt_error(args.dt, scenario), sched_priority_error(args.sched_priority)):
+    for error in (
+        dt_error(args.dt, scenario),
+        sched_priority_error(args.sched_priority),
+        foxglove_error(args.foxglove),
+    ):
         if error is not None:
             raise RunArgumentError(error)
     return with_dt(scenario, args.dt), args.out or default_run_dir(scenario)
@@ -358,14 +308,13 @@ def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
     """The run in its folder; where its domain is refused, the folder goes again (DomainError)."""
     scenario_path = run_dir / "scenario.yaml"  # what the nodes read: validated, dt applied
     write_scenario(scenario, scenario_path)
-    nodes = node_processes(
-        scenario,
-        scenario_path.resolve(),
-        run_dir,
-        args.mode,
-        args.driver_every_step,
-        args.sched_priority,
+    options = GraphOptions(
+        mode=args.mode,
+        driver_every_step=args.driver_every_step,
+        sched_priority=args.sched_priority,
+        live_view_port=args.foxglove,
     )
+    nodes = node_processes(scenario, scenario_path.resolve(), run_dir, options)
     graph = Graph(nodes, isolated_env(None), Progress(sys.stderr, args.quiet))
     threading.Thread(target=import_report_modules, daemon=True).start()
     with signals_to(graph):
@@ -375,6 +324,12 @@ def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
                     f"run_scenario: ROS_DOMAIN_ID {domain_id}, run folder {run_dir}",
                     file=sys.stderr,
                 )
+                if args.foxglove is not None:
+                    print(
+                        f"run_scenario: live view at ws://{FOXGLOVE_HOST}:{args.foxglove} "
+                        "(Foxglove: Open connection, Foxglove WebSocket)",
+                        file=sys.stderr,
+                    )
                 (run_dir / "pids.json").write_text(
                     json.dumps({n.name: n.process.pid for n in graph.nodes if n.process})
                 )
@@ -467,7 +422,16 @@ def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
         print(f"{label}: {run_dir / name}")
     for fallback in found:
         print(f"run_scenario: {fallback.line()}", file=sys.stderr)
-    if graph.dead:
+    for name in (n for n in graph.dead if n != "controller"):  # non-critical: the live view
+        node = graph.node(name)
+        error = node.last_error()
+        print(
+            f"run_scenario: {name} died mid-run (exit {node.returncode})"
+            + (f": {error}" if error else "")
+            + "; the run went on without it",
+            file=sys.stderr,
+        )
+    if "controller" in graph.dead:
         print(
             f"run_scenario: controller died mid-run (exit {graph.node('controller').returncode}); "
             "the plant fell back to the driver's demand",

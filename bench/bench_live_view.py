@@ -1,0 +1,167 @@
+"""Benchmark of the live view (not a test): what `run_scenario --foxglove` costs the lock-step run.
+Run after `source env.sh`:
+
+    python bench/bench_live_view.py [--repeat 5]
+
+It runs the paper's scenario at 100 Hz (`--dt 0.01`), lock-step, through `run_scenario`, in four
+ways, interleaved so that a change of the machine's load meets each alike: without the live view
+(the baseline); with `--foxglove` and no client; with `--foxglove` and a WebSocket client of this
+process (a thread, at the default scheduler, as a Foxglove app on the same machine would be)
+subscribed to every channel; and with that client subscribed to the topics the layout
+docs/foxglove/rail-abs-layout.json shows, which is what Foxglove subscribes to with it. For each it
+prints the run phase's wall time, from the plant's "running" log line to its "run over" line
+(both stamped by rclpy), its median and range over the repeats, the time per step, the ratio of
+the median to the baseline's median of the same session, and the median of the ratios to the
+baseline run of the same round (each round runs the four one after the other, so that this ratio
+sees the least drift of the machine's load). Issue 14 asks for at most 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import socket
+import statistics
+import subprocess
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.sync.client import connect
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
+PLANT_LINE = re.compile(r"^\[INFO\] \[(\d+\.\d+)\] \[plant\]: (running |run over: )", re.MULTILINE)
+STEPS = re.compile(r"run over: .*'rail/truth/state': (\d+)")
+LAYOUT = ROOT / "docs/foxglove/rail-abs-layout.json"
+VARIANTS = ("baseline", "--foxglove", "--foxglove + client", "--foxglove + layout client")
+
+
+def layout_topics() -> set[str]:
+    """The topics the layout's panels show (each path starts with one)."""
+    panels = json.loads(LAYOUT.read_text())["configById"].values()
+    paths = [p["value"] for c in panels for p in c.get("paths", [])]
+    paths += [c["topicPath"] for c in panels if "topicPath" in c]
+    return {re.split(r"[.{\[]", path, maxsplit=1)[0] for path in paths}
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def run_phase(plant_log: Path) -> tuple[float, int]:
+    """(wall time from the plant's "running" line to its "run over" line in s, steps)."""
+    text = plant_log.read_text()
+    stamps = {kind.strip(): float(t) for t, kind in PLANT_LINE.findall(text)}
+    steps = STEPS.search(text)
+    assert {"running", "run over:"} <= set(stamps) and steps, f"{plant_log}: no run phase"
+    return stamps["run over:"] - stamps["running"], int(steps.group(1))
+
+
+class Client(threading.Thread):
+    """A WebSocket client of the live view that subscribes to every channel and counts what it
+    receives until the server closes the connection."""
+
+    def __init__(self, port: int, topics: set[str] | None) -> None:
+        super().__init__(daemon=True)
+        self.port = port
+        self.topics = topics  # None: every channel
+        self.frames = 0
+
+    def run(self) -> None:
+        deadline = time.monotonic() + 120.0
+        while True:
+            try:
+                ws = connect(
+                    f"ws://127.0.0.1:{self.port}",
+                    subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"],  # type: ignore[list-item]
+                    max_size=None,
+                )
+                break
+            except (OSError, InvalidStatus, TimeoutError):
+                if time.monotonic() > deadline:
+                    return
+                time.sleep(0.05)
+        with ws:
+            channels: list[int] = []
+            while not channels:
+                op = json.loads(ws.recv(timeout=30))
+                if op["op"] == "advertise":
+                    channels = [
+                        c["id"]
+                        for c in op["channels"]
+                        if self.topics is None or c["topic"] in self.topics
+                    ]
+            subscriptions = [{"id": i, "channelId": i} for i in channels]
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+            try:
+                while True:
+                    if isinstance(ws.recv(timeout=300), bytes):
+                        self.frames += 1
+            except (ConnectionClosed, TimeoutError):
+                return
+
+
+def run_once(variant: str, folder: Path) -> tuple[int, float, int, int]:
+    """(exit status, run phase wall time in s, steps, frames the client received) of one run."""
+    out = folder / f"run-{time.monotonic_ns()}"
+    argv = ["run_scenario", str(PAPER), "--dt", "0.01", "--out", str(out), "--quiet"]
+    client = None
+    if variant != "baseline":
+        port = free_port()
+        argv += ["--foxglove", str(port)]
+        if variant.endswith("client"):
+            client = Client(port, layout_topics() if "layout" in variant else None)
+            client.start()
+    done = subprocess.run(argv, capture_output=True, text=True, check=False)
+    if client is not None:
+        client.join(timeout=30)
+    wall, steps = run_phase(out / "logs" / "plant.log")
+    return done.returncode, wall, steps, client.frames if client else 0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=5, help="runs per variant (median)")
+    args = parser.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores")
+    print(f"load average before: {os.getloadavg()[0]:.2f}")
+    print(f"layout topics: {', '.join(sorted(layout_topics()))}")
+    walls: dict[str, list[float]] = {v: [] for v in VARIANTS}
+    codes: dict[str, set[int]] = {v: set() for v in VARIANTS}
+    frames: dict[str, list[int]] = {v: [] for v in VARIANTS}
+    steps = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(args.repeat):
+            for variant in VARIANTS:
+                rc, wall, steps, received = run_once(variant, Path(tmp))
+                walls[variant].append(wall)
+                codes[variant].add(rc)
+                frames[variant].append(received)
+    baseline = statistics.median(walls["baseline"])
+    rounds = walls["baseline"]
+    print(
+        f"paper at 100 Hz, lock-step, {steps} steps; run phase wall time, {args.repeat} runs each"
+    )
+    for variant in VARIANTS:
+        median = statistics.median(walls[variant])
+        spread = f"{min(walls[variant]):.3f}-{max(walls[variant]):.3f}"
+        paired = statistics.median(w / b for w, b in zip(walls[variant], rounds, strict=True))
+        client = f", client received {statistics.median(frames[variant]):.0f} messages"
+        print(
+            f"{variant:26s} exit {sorted(codes[variant])}  median {median:.3f} s ({spread})  "
+            f"{median / steps * 1e3:.3f} ms/step  x{median / baseline:.3f}  "
+            f"paired x{paired:.3f}" + (client if variant.endswith("client") else "")
+        )
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,142 @@
+"""The node set of a run, declared once: which nodes, in which order, with which parameters.
+
+`run_scenario` starts it as processes (runner.node_processes), and `launch/graph.launch.py`
+launches the same list in a ROS 2 install (`ros2 launch rail_abs_sim graph.launch.py`), so that
+the two cannot drift apart; tests/sim/test_launch_file.py compares them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from rail_abs_controller import plugin_loader
+from rail_abs_controller.host import PARAMS_PREFIX
+from rail_abs_sim.model.scenario import Scenario
+
+LIVE_VIEW_HOST = "127.0.0.1"  # where the live view serves Foxglove's WebSocket protocol
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph."""
+
+    name: str  # the runner's name for it (its log is logs/<name>.log)
+    package: str
+    executable: str  # the console script, also the ROS node's name
+    parameters: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    critical: bool = True  # a death stops the run (False: the run goes on without it)
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    """How the nodes of one run are set up, besides the scenario."""
+
+    mode: str = "lockstep"  # lockstep or realtime
+    driver_every_step: bool = False  # the driver answers every state (same results)
+    sched_priority: int = 0  # SCHED_FIFO priority of plant and controller; 0: default scheduler
+    live_view_port: int | None = None  # serve every topic to Foxglove on this port; None: off
+
+
+def run_nodes(
+    scenario: Scenario, scenario_path: Path, bag: Path, options: GraphOptions
+) -> tuple[NodeSpec, ...]:
+    """The nodes of a run of scenario (read from scenario_path), recording into bag: the
+    controller host (where the scenario has a controller), the driver, the plant, the recorder
+    and, where asked, the live view.
+
+    sched_priority > 0 runs the plant and the controller, whom the lock-step cycle waits on in
+    turn, at that SCHED_FIFO priority, and the recorder one below (recorder_priority). The
+    driver, which answers rarely, keeps the default scheduler."""
+    has_controller = scenario.controller is not None
+    nodes = [controller_node(scenario, options.sched_priority)] if has_controller else []
+    nodes += [
+        NodeSpec(
+            "driver",
+            "rail_abs_sim",
+            "driver",  # its demand goes to the plant, the recorder and the controller, if any
+            {
+                "scenario": str(scenario_path),
+                "expected_subscribers": 2 + has_controller,
+                "every_step": options.driver_every_step,
+            },
+        ),
+        NodeSpec(
+            "plant",
+            "rail_abs_sim",
+            "plant",
+            {
+                "scenario": str(scenario_path),
+                "mode": options.mode,
+                "expect_controller": has_controller,
+                "controller_inputs": controller_inputs(scenario),
+                "expect_recorder": True,
+                "stay_after_end": True,
+                "sched_priority": options.sched_priority,
+            },
+        ),
+        # The recorder starts after the nodes that answer, so that each writer tends to match
+        # it after them: Fast DDS sends a sample to its readers one after the other, and a send
+        # that wakes a sleeping process costs tens of us here (measured: docs/benchmarks.md).
+        # Nothing depends on it: plant, controller and driver wait for the recorder.
+        NodeSpec(
+            "recorder",
+            "rail_abs_sim",
+            "recorder",
+            {
+                "bag": str(bag),
+                "lockstep": options.mode == "lockstep" and has_controller,
+                "nice": 10,
+                "sched_priority": recorder_priority(options.sched_priority),
+            },
+        ),
+    ]
+    if options.live_view_port is not None:  # last: each writer matches it after the rest
+        view = {"host": LIVE_VIEW_HOST, "port": options.live_view_port}
+        nodes.append(NodeSpec("live_view", "rail_abs_sim", "live_view", view, critical=False))
+    return tuple(nodes)
+
+
+def controller_node(scenario: Scenario, sched_priority: int) -> NodeSpec:
+    """The controller host with the scenario's plugin. Not critical: the plant's supervision
+    covers its death, and the run goes on on the driver's demand."""
+    parameters = {
+        **controller_parameters(scenario),
+        "expected_subscribers": 2,  # plant, recorder
+        "sched_priority": sched_priority,
+    }
+    return NodeSpec(
+        "controller", "rail_abs_controller", "controller_host", parameters, critical=False
+    )
+
+
+def recorder_priority(sched_priority: int) -> int:
+    """The recorder's SCHED_FIFO priority beside plant and controller at sched_priority: one
+    below, so that it never delays them, yet still at FIFO. Left at the default scheduler, it
+    was starved behind them, fell steps behind, and lost the samples in flight when a node died
+    (a SIGKILLed controller, a SIGTERM to the runner; docs/benchmarks.md)."""
+    return max(sched_priority - 1, 1) if sched_priority else 0
+
+
+def controller_parameters(scenario: Scenario) -> dict[str, Any]:
+    """Controller host parameters from the scenario's controller section."""
+    assert scenario.controller is not None
+    params: dict[str, Any] = {"plugin": scenario.controller}
+    params.update(plugin_parameters(scenario.controller_params))
+    params["wheel_radius"] = float(scenario.params.r0)
+    return params
+
+
+def plugin_parameters(values: Mapping[str, float]) -> dict[str, float]:
+    """A plugin's parameters as the host declares them, under PARAMS_PREFIX."""
+    return {PARAMS_PREFIX + key: float(value) for key, value in values.items()}
+
+
+def controller_inputs(scenario: Scenario) -> str:
+    """The optional inputs the scenario's controller reads, as the plant's parameter wants them."""
+    if scenario.controller is None:
+        return ""
+    return ",".join(sorted(plugin_loader.load(scenario.controller).INPUTS))
