@@ -3,16 +3,17 @@ Run after `source env.sh`:
 
     python bench/bench_live_view.py [--repeat 5]
 
-It runs the paper's scenario at 100 Hz (`--dt 0.01`), lock-step, through `run_scenario`, in four
+It runs the paper's scenario at 100 Hz (`--dt 0.01`), lock-step, through `run_scenario`, in five
 ways, interleaved so that a change of the machine's load meets each alike: without the live view
 (the baseline); with `--foxglove` and no client; with `--foxglove` and a WebSocket client of this
 process (a thread, at the default scheduler, as a Foxglove app on the same machine would be)
-subscribed to every channel; and with that client subscribed to the topics the layout
+subscribed to every channel; the same client at SCHED_IDLE, which leaves the cost of the live
+view itself; and the client at the default scheduler subscribed to the topics the layout
 docs/foxglove/rail-abs-layout.json shows, which is what Foxglove subscribes to with it. For each it
 prints the run phase's wall time, from the plant's "running" log line to its "run over" line
 (both stamped by rclpy), its median and range over the repeats, the time per step, the ratio of
 the median to the baseline's median of the same session, and the median of the ratios to the
-baseline run of the same round (each round runs the four one after the other, so that this ratio
+baseline run of the same round (each round runs the five one after the other, so that this ratio
 sees the least drift of the machine's load). Issue 14 asks for at most 10 %.
 """
 
@@ -39,7 +40,13 @@ PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
 PLANT_LINE = re.compile(r"^\[INFO\] \[(\d+\.\d+)\] \[plant\]: (running |run over: )", re.MULTILINE)
 STEPS = re.compile(r"run over: .*'rail/truth/state': (\d+)")
 LAYOUT = ROOT / "docs/foxglove/rail-abs-layout.json"
-VARIANTS = ("baseline", "--foxglove", "--foxglove + client", "--foxglove + layout client")
+VARIANTS = (
+    "baseline",
+    "--foxglove",
+    "--foxglove + client",
+    "--foxglove + idle client",
+    "--foxglove + layout client",
+)
 
 
 def layout_topics() -> set[str]:
@@ -69,13 +76,16 @@ class Client(threading.Thread):
     """A WebSocket client of the live view that subscribes to every channel and counts what it
     receives until the server closes the connection."""
 
-    def __init__(self, port: int, topics: set[str] | None) -> None:
+    def __init__(self, port: int, topics: set[str] | None, idle: bool) -> None:
         super().__init__(daemon=True)
         self.port = port
         self.topics = topics  # None: every channel
+        self.idle = idle
         self.frames = 0
 
     def run(self) -> None:
+        if self.idle:  # this thread, and the one of the connection it starts
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
         deadline = time.monotonic() + 120.0
         while True:
             try:
@@ -118,7 +128,8 @@ def run_once(variant: str, folder: Path) -> tuple[int, float, int, int]:
         port = free_port()
         argv += ["--foxglove", str(port)]
         if variant.endswith("client"):
-            client = Client(port, layout_topics() if "layout" in variant else None)
+            topics = layout_topics() if "layout" in variant else None
+            client = Client(port, topics, idle="idle" in variant)
             client.start()
     done = subprocess.run(argv, capture_output=True, text=True, check=False)
     if client is not None:

@@ -1,10 +1,12 @@
-"""The live view (`run_scenario --foxglove`): a real WebSocket client watches a lock-step run over
+"""The live view (`run_scenario --foxglove`): a real WebSocket client joins a lock-step run over
 Foxglove's WebSocket protocol, subscribes to every channel and decodes what it receives by the
-schema the server advertises. And `--foxglove` is checked before anything starts.
+schema the server advertises. A live view killed mid-run is named, and the run completes.
+`--foxglove` is checked before anything starts. And the layout for Foxglove names fields of
+the bag's types.
 
-foxglove-sdk serves the protocol as subprotocol `foxglove.sdk.v1`, which Foxglove's spec names
-identical to `foxglove.websocket.v1` but for the name; the SDK's server refuses the old name
-(HTTP 400). The client offers both, as a client of either generation of servers would.
+foxglove-sdk serves the protocol as subprotocol `foxglove.sdk.v1`, which Foxglove describes as
+`foxglove.websocket.v1` under a new name; the SDK's server refuses the old name (HTTP 400). The
+client offers both, as a client of either generation of servers would.
 """
 
 from __future__ import annotations
@@ -232,9 +234,11 @@ def test_a_live_view_killed_mid_run_is_named_and_the_run_completes(tmp_path):
     rc, stderr = disturb_mid_run(
         out, 1.0, kill_live_view, "--foxglove", str(free_port()), dt=MID_RUN_DT
     )
-    assert "live_view" in stderr, stderr
-    assert "controller died" not in stderr, stderr
     assert rc == 0, f"exit {rc}\n{stderr}\n{explain(out)}"
+    assert "run_scenario: live_view died mid-run (exit -9)" in stderr, stderr
+    assert "controller died" not in stderr, stderr
+    log = (out / "logs" / "live_view.log").read_text()
+    assert "subscribed to" not in log, "with no client it reads no topic sent at every step"
 
 
 def refused(tmp_path: Path, *extra: str) -> str:
