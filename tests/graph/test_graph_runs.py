@@ -305,7 +305,12 @@ def test_playback_regression_catches_a_changed_threshold(paper_run, tmp_path):
 
 
 def test_real_time_mode_runs_and_measures_latency(tmp_path):
-    result = run_graph("paper.yaml", tmp_path / "rt", "--dt", str(GRAPH_DT), "--mode", "realtime")
+    # on the wall clock a command late by more than the stale timeout, which load makes happen,
+    # is a named fallback (exit 5): allowed here, where only the measurement is tested
+    result = run_graph(
+        "paper.yaml", tmp_path / "rt", "--dt", str(GRAPH_DT), "--mode", "realtime",
+        "--allow-fallback",
+    )  # fmt: skip
     assert result.returncode == 0, result.stderr
     bag = read_bag(tmp_path / "rt" / "bag")
     timing = bag["/rail/sim/timing"]
