@@ -24,12 +24,14 @@ The run never waits for it, and it costs the run as little as it can:
   readers (`>=`), and it is none of them. The runner starts it last, so that each writer
   matches it after the nodes that answer, and sends it each sample after them.
 - A topic sent at every step is subscribed to only while a Foxglove client subscribes to its
-  channel (WATCHED): each sample to one more reader costs its writer a send and the wake-up of
-  the reader's receiving thread, about 10 % of a lock-step step here with every topic watched
-  (docs/benchmarks.md). Unwatched, the live view costs the run nothing. The rare topics
-  (ALWAYS: the demand, the sim status) are subscribed to throughout, so that the newest demand
-  is at hand for a client that connects later: it goes to Foxglove again every LATCHED_PERIOD s
-  (the driver publishes a demand only where it changes).
+  channel: each sample to one more reader costs its writer a send and the wake-up of the
+  reader's receiving thread, and the live view some 30 us of CPU per message forwarded. With
+  every topic subscribed from the start and no client, the paper's run at 100 Hz took 1.1-1.2
+  times as long; subscribed only while watched, 1.02-1.05 times unwatched (bench/
+  bench_live_view.py). The rare topics (ALWAYS: the demand, the sim status) are subscribed to
+  throughout, so that the newest demand is at hand for a client that connects later: it goes
+  to Foxglove again every LATCHED_PERIOD s (the driver publishes a demand only where it
+  changes).
 - It takes what has come every `period` s, instead of waiting for it: rmw wakes a waiting wait
   set at every sample, which cost the run several per cent more.
 - Every thread of it runs at Linux's SCHED_IDLE, below any niceness (lowest_priority): those its
@@ -37,13 +39,14 @@ The run never waits for it, and it costs the run as little as it can:
   server. A thread of it that a sample wakes never preempts a node of the run; it runs where a
   core has nothing else to do, which in lock-step is often (each node waits for the other in
   turn). At niceness 19 the woken threads still preempted the nodes: the paper's run at 100 Hz
-  took 1.5 times as long. A live view stopped outright (SIGSTOP) did not hold the run up.
+  took 1.5 times as long (every topic subscribed, no client). A live view stopped outright
+  (SIGSTOP) did not hold the run up.
 - The Foxglove server queues its sends to each client, and drops where a client is slow.
 - No Python callback runs in the server's threads (no ServerListener): one that waited for the
   GIL while it held the server's lock deadlocked a channel's creation in the node's thread when a
   client subscribed meanwhile (seen with foxglove-sdk 0.16.0).
 
-It is not critical to the run: the runner goes on without it where it dies.
+It is not critical to the run: where it dies, the runner names it and the run goes on.
 """
 
 from __future__ import annotations
