@@ -1,6 +1,6 @@
 """Benchmark of the node graph (not a test). Run after `source env.sh`:
 
-    python bench/bench_graph.py [--round-trips 2000]
+    python bench/bench_graph.py [--round-trips 2000] [--scenario FILE] [--lockstep-only]
 
 Prints, each measured in this run:
 1. the lock-step real-time factor of the paper's stop at 100 Hz with the recorder on: simulated
@@ -15,6 +15,9 @@ Prints, each measured in this run:
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
+
+--scenario runs another scenario instead of the paper's (coach_emergency_160.yaml: four axles);
+--lockstep-only measures items 1 and 2 with the default scheduler only.
 
 Items 1, 2 and 4 are measured twice: with the default scheduler, and with the plant and the
 controller at SCHED_FIFO and the recorder one below (`run_scenario --sched-priority`,
@@ -50,6 +53,7 @@ from rail_abs_sim.runner import fifo_refusal
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
+SCENARIO = [PAPER]  # the scenario measured: --scenario replaces it
 STAMP = re.compile(r"\[(\d+\.\d+)\] \[plant\]: (running|run over)")
 
 
@@ -79,12 +83,12 @@ def ping_pong(count: int, domain: int, priority: int = 0) -> list[float]:
 
 
 def graph_run(out: Path, mode: str, domain: int, *extra: str) -> tuple[float, float, Path]:
-    """(loop wall time, runner wall time, run folder) of the paper's stop at 100 Hz."""
+    """(loop wall time, runner wall time, run folder) of the scenario's stop at 100 Hz."""
     start = time.perf_counter()
     subprocess.run(
         [
             "run_scenario",
-            str(PAPER),
+            str(SCENARIO[0]),
             "--dt",
             "0.01",
             "--mode",
@@ -122,10 +126,11 @@ def replay(bag: Path, out: Path, domain: int) -> float:
 
 
 def in_process_step() -> float:
-    """The compute one graph cycle carries, in s: a step of the in-process run of the paper's
-    stop at 100 Hz (plant model, ControllerInput and bang-bang step) plus Plant.observe(), the
-    outputs the plant node publishes and the in-process run does not build."""
-    scenario = load_scenario(PAPER)
+    """The compute one graph cycle carries, in s: a step of the in-process run of the scenario's
+    stop at 100 Hz (plant model, ControllerInput and the controller's step) plus
+    Plant.observe(), the outputs the plant node publishes and the in-process run does not
+    build."""
+    scenario = load_scenario(SCENARIO[0])
     best = math.inf
     for _ in range(3):
         start = time.perf_counter()
@@ -133,7 +138,7 @@ def in_process_step() -> float:
         best = min(best, (time.perf_counter() - start) / result.steps)
     plant = Plant.from_scenario(scenario.replace(dt=0.01))
     for _ in range(200):  # into the braking, where the contact model works hardest
-        plant.advance((scenario.p_emergency,))
+        plant.advance((scenario.p_emergency,) * plant.n_axles)
     observe = min(timeit.repeat(plant.observe, number=200, repeat=3)) / 200
     return best + observe
 
@@ -242,7 +247,12 @@ def main() -> None:
     parser.add_argument(
         "--sched-priority", type=int, default=10, help="SCHED_FIFO priority of the second pass"
     )
+    parser.add_argument("--scenario", type=Path, default=PAPER, help="the scenario measured")
+    parser.add_argument(
+        "--lockstep-only", action="store_true", help="items 1 and 2, default scheduler only"
+    )
     args = parser.parse_args()
+    SCENARIO[0] = args.scenario.resolve()
     cpu = next(
         (
             line.split(":", 1)[1].strip()
@@ -252,11 +262,14 @@ def main() -> None:
         platform.processor(),
     )
     print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
+    print(f"scenario: {SCENARIO[0].name}")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         compute = in_process_step()
         print("default scheduler:")
         run, ping_median = lockstep_report(tmp, args, compute, 0)
+        if args.lockstep_only:
+            return
         sim_time = float(read_bag(run / "bag")["/rail/truth/state"].t[-1])
         _, wall, _ = graph_run(tmp / "whole", "lockstep", 92)
         print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")

@@ -1,17 +1,20 @@
 """Benchmark of the plant model library (not a test).
 
-Prints, for the paper's stop (80 km/h to rest, bang-bang ABS at 1 kHz control):
+Prints, for the paper's stop (80 km/h to rest, bang-bang ABS at 1 kHz control), or the
+scenario of --scenario (e.g. coach_emergency_160.yaml):
 - the real-time factor of the in-process run (simulated stop time / wall time, best of N);
 - the converged-accuracy ratio: stopping distance at the integration step h over that at h/2;
 - a baseline measured in the same process: the same lock-step loop, but the readable model
   function rhs() integrated over each control period with scipy's solve_ivp (LSODA, rtol 1e-6),
   the "obvious" route. It is run over the first BASELINE_SECONDS of the stop only (it is slow),
   and compared per simulated second; its speed at the end of that span is also compared;
-- a cost breakdown per control step (plant, controller interface, runner bookkeeping);
+  (the paper's wheelset only: the baseline of another scenario is the paper's cost per
+  axle-step, measured in the same run);
+- a cost breakdown per control step (plant, controller interface, runner bookkeeping), and the
+  plant's cost per axle-step;
 - with --profile, the top of a cProfile of one run.
 
-Usage:  PYTHONPATH=ros2_ws/src/rail_abs_sim:ros2_ws/src/rail_abs_controller \
-        .venv/bin/python bench/bench_model.py [--repeat 3] [--profile]
+Usage:  source env.sh; python bench/bench_model.py [--repeat 3] [--profile] [--scenario FILE]
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ from scipy.integrate import solve_ivp
 
 from rail_abs_controller.plugins.bang_bang import BangBang
 from rail_abs_sim.model.plant import Plant, rhs
-from rail_abs_sim.model.scenario import load_scenario
-from rail_abs_sim.model.simulate import controller_input, run
+from rail_abs_sim.model.scenario import Scenario, load_scenario
+from rail_abs_sim.model.simulate import controller_input, load_controller, run
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
@@ -108,10 +111,12 @@ def _load_state(plant: Plant, x: np.ndarray, t: float, k: int) -> None:
     plant._evaluate()
 
 
-def breakdown(scenario, steps: int = 4000) -> dict[str, float]:
-    """Mean wall time per control step of the parts of one in-process step (us)."""
+def breakdown(scenario: Scenario, steps: int = 4000) -> dict[str, float]:
+    """Mean wall time per control step of the parts of one in-process step (us), with the
+    scenario's controller (bang-bang where it has none)."""
     plant = Plant.from_scenario(scenario)
-    ctl = BangBang(1, dict(scenario.controller_params))
+    n = plant.n_axles
+    ctl = load_controller(scenario.controller or "bang_bang", n, dict(scenario.controller_params))
     spent = {"plant.advance": 0.0, "controller_input": 0.0, "controller.step": 0.0}
     clock = time.perf_counter
     for _ in range(steps):
@@ -119,9 +124,9 @@ def breakdown(scenario, steps: int = 4000) -> dict[str, float]:
         t0 = clock()
         inp = controller_input(plant, demand)
         t1 = clock()
-        answer = ctl.step(inp).pressure
+        answer = ctl.step(inp)
         t2 = clock()
-        plant.advance(answer)
+        plant.advance(answer.pressure, answer.mode, demand)
         t3 = clock()
         spent["controller_input"] += t1 - t0
         spent["controller.step"] += t2 - t1
@@ -129,12 +134,37 @@ def breakdown(scenario, steps: int = 4000) -> dict[str, float]:
     return {key: value / steps * 1e6 for key, value in spent.items()}
 
 
+def baseline_report(scenario: Scenario) -> None:
+    """The solve_ivp route over the stop's first seconds (the paper's wheelset), else the
+    paper's plant cost per axle-step against this scenario's."""
+    if scenario.params.n_axles == 1 and scenario.params.valve_type == "pressure":
+        wall_step, v_step = stepper_prefix(scenario, BASELINE_SECONDS)
+        wall_ivp, v_ivp = solve_ivp_prefix(scenario, BASELINE_SECONDS)
+        print(
+            f"baseline over the first {BASELINE_SECONDS:g} s: solve_ivp(LSODA) route "
+            f"{BASELINE_SECONDS / wall_ivp:.2f}x real time, stepper "
+            f"{BASELINE_SECONDS / wall_step:.1f}x; RATIO TO BASELINE {wall_ivp / wall_step:.1f}x"
+        )
+        print(
+            f"  speed at {BASELINE_SECONDS:g} s: stepper {v_step:.5f} m/s, solve_ivp "
+            f"{v_ivp:.5f} m/s (difference {abs(v_step - v_ivp) / v_ivp * 100:.4f} %)"
+        )
+        return
+    paper = breakdown(load_scenario(PAPER))["plant.advance"]
+    own = breakdown(scenario)["plant.advance"] / scenario.params.n_axles
+    print(
+        f"baseline: the paper's wheelset, plant.advance {paper:.1f} us per axle-step; this "
+        f"scenario {own:.1f} us; RATIO TO BASELINE {own / paper:.2f}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--scenario", type=Path, default=PAPER, help="the scenario measured")
     args = parser.parse_args()
-    scenario = load_scenario(PAPER)
+    scenario = load_scenario(args.scenario)
     h = scenario.max_substep
     print(f"machine: {os.cpu_count()} CPU(s), {cpu_model()}; Python {platform.python_version()}")
     print(
@@ -164,17 +194,7 @@ def main() -> None:
         f"{fine.stopping_time / fine.wall_time:.1f}x)"
     )
 
-    wall_step, v_step = stepper_prefix(scenario, BASELINE_SECONDS)
-    wall_ivp, v_ivp = solve_ivp_prefix(scenario, BASELINE_SECONDS)
-    print(
-        f"baseline over the first {BASELINE_SECONDS:g} s: solve_ivp(LSODA) route "
-        f"{BASELINE_SECONDS / wall_ivp:.2f}x real time, stepper "
-        f"{BASELINE_SECONDS / wall_step:.1f}x; RATIO TO BASELINE {wall_ivp / wall_step:.1f}x"
-    )
-    print(
-        f"  speed at {BASELINE_SECONDS:g} s: stepper {v_step:.5f} m/s, solve_ivp "
-        f"{v_ivp:.5f} m/s (difference {abs(v_step - v_ivp) / v_ivp * 100:.4f} %)"
-    )
+    baseline_report(scenario)
 
     parts = breakdown(scenario)
     total = sum(parts.values())
@@ -183,6 +203,8 @@ def main() -> None:
         + ", ".join(f"{k} {v:.1f}" for k, v in parts.items())
         + f"; sum {total:.1f} -> bound {1e6 * scenario.dt / total:.0f}x real time"
     )
+    n = scenario.params.n_axles
+    print(f"COST PER AXLE-STEP (plant.advance / {n} axle(s)): {parts['plant.advance'] / n:.2f} us")
     if args.profile:
         profiler = cProfile.Profile()
         profiler.enable()

@@ -67,6 +67,7 @@ def _message(msgtype: str, k: int) -> Any:
             curvature=1 / 300,
             cant=0.01 * k,
             gradient=-0.002,
+            nadal_limit=0.5 + k,
             **{name: _f(k, i) for i, name in enumerate(TRUTH_ARRAYS)},
             bogie=u8,
         ),

@@ -22,7 +22,8 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 @pytest.mark.parametrize(
-    "name", ["gradient_curve", "low_adhesion_patch", "abs_off", "coach_emergency_160"]
+    "name",
+    ["gradient_curve", "low_adhesion_patch", "abs_off", "coach_emergency_160", "coach_curve"],
 )
 def test_shipped_scenario_through_the_graph(name, tmp_path):
     result = run_graph(f"{name}.yaml", tmp_path / "run", "--dt", str(GRAPH_DT))
@@ -41,6 +42,9 @@ def test_shipped_scenario_through_the_graph(name, tmp_path):
     if scenario.controller is not None:  # the ABS keeps every wheel turning above its cut-out
         cutout = scenario.controller_params.get("cutout_speed", 1.0)
         assert not (locked & (state["v"] > cutout)[:, None]).any()
+    if name == "coach_curve":  # the curve puts the leading axles on their outer flanges
+        assert report.value("flange_contact_time") > 5.0
+        assert 0.0 < report.value("nadal_margin") < state["nadal_limit"][0]
 
 
 class BadCommands(Controller):

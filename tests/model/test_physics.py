@@ -235,6 +235,8 @@ def test_inlined_wheelset_forces_match_the_readable_modules(law, state):
         p.I_y,
         0.5 * (wl + wr),
         psid,
+        suspension_force=-(p.k_y * y + p.c_y * yd),
+        axle_height=p.r0,
     )
     assert (f.n_l, f.n_r) == pytest.approx((n_l, n_r))
     sides = (("l", c.x_left, c.spin_left, n_l), ("r", c.x_right, c.spin_right, n_r))

@@ -133,10 +133,15 @@ def _service_scenario(pressure, **kw):
 
 
 def test_v3_unsaturated_stop_matches_the_closed_form():
+    """On a cylindrical tread (delta0 = 0): at the paper's contact angle, rolling spins each
+    contact at sin(delta0) omega, and the spin moment's rolling resistance (its dissipation, now
+    taken from the wheel's spin) adds 3.5 % to the deceleration, which the closed form omits."""
     V0 = 20.0
     target = 1.0  # m/s^2
     t_brake = target * (P.r0 * P.vehicle_mass + P.I_y / P.r0)
-    scenario = _service_scenario(t_brake / P.brake_gain, initial={"speed": V0})
+    scenario = _service_scenario(
+        t_brake / P.brake_gain, initial={"speed": V0}, overrides={"delta0": 0.0}
+    )
     result = run(scenario, None)
     decel = t_brake / (P.r0 * P.vehicle_mass + P.I_y / P.r0)  # M V_dot r0 + I omega_dot = -T_b
     distance = V0 * V0 / (2 * decel)

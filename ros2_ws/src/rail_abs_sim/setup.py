@@ -24,6 +24,7 @@ COMPILED = [
     "sensors",
     "track",
     "vehicle",
+    "wheelset",
 ]
 
 

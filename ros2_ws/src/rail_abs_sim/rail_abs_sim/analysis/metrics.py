@@ -535,6 +535,34 @@ def lateral_metrics(c: _Context) -> list[Metric]:
             raise MissingInputError(f"no sample with V > {c.params.v_min} m/s")
         return float(np.max(np.abs(truth["creepage_y"])[moving]))
 
+    def moving_y_q() -> np.ndarray:
+        """Y/Q per sample and wheel, where V > v_min (a stopped wheel's is no risk)."""
+        truth = c.topic(TRUTH)
+        if "y_q_left" not in truth.fields:
+            raise MissingInputError("the bag's TruthState has no y_q_left (an older bag)")
+        moving = np.asarray(truth["v"], dtype=float) > c.params.v_min
+        both = np.hstack([np.asarray(truth["y_q_left"]), np.asarray(truth["y_q_right"])])
+        return both[moving]
+
+    def max_y_q() -> float:
+        return float(np.max(moving_y_q(), initial=0.0))
+
+    def nadal_margin() -> float:
+        limit = float(np.max(c.topic(TRUTH)["nadal_limit"], initial=0.0))
+        if limit <= 0.0:
+            raise MissingInputError("the vehicle has no flange contact (nadal_limit 0)")
+        return limit - max_y_q()
+
+    def flange_contact_time() -> float:
+        truth = c.topic(TRUTH)
+        if "flange_force_left" not in truth.fields:
+            raise MissingInputError("the bag's TruthState has no flange_force_left (an older bag)")
+        forces = np.hstack(
+            [np.asarray(truth["flange_force_left"]), np.asarray(truth["flange_force_right"])]
+        )
+        touching = np.any(forces > 0.0, axis=1) if forces.size else np.zeros(len(truth), bool)
+        return float(np.sum(sample_durations(stamps(truth))[touching]))
+
     clearance = c.params.flange_clearance
     return [
         _metric("max_lateral_displacement", "m", "max |y| over wheelsets, whole run", max_y),
@@ -549,6 +577,16 @@ def lateral_metrics(c: _Context) -> list[Metric]:
         ),
         _metric(
             "max_lateral_creepage", "-", "max |creepage_y|, whole run, V > v_min", max_creepage_y
+        ),
+        _metric("max_y_q", "-", "max Y/Q over wheels, V > v_min (TruthState.y_q_*)", max_y_q),
+        _metric(
+            "nadal_margin", "-", "Nadal's Y/Q limit less max_y_q; below 0: climb risk", nadal_margin
+        ),
+        _metric(
+            "flange_contact_time",
+            "s",
+            "time with any wheel in flange contact (flange_force > 0)",
+            flange_contact_time,
         ),
     ]
 

@@ -1,5 +1,5 @@
-"""The steady curving state of the model as integrated: where a wheelset's lateral, yaw and spin
-accelerations vanish with the contact forces saturated as they are (docs/model.md section 8,
+"""The steady curving state of the model as integrated: where every wheelset's lateral, yaw and
+spin accelerations vanish with the contact forces saturated as they are (docs/model.md section 8,
 "Start state"). `initial.lateral: steady` starts there.
 
 The linear steady state (lateral.steady_state) uses the small-creep slope, which a contact that
@@ -16,23 +16,23 @@ import numpy as np
 from rail_abs_sim.model.errors import IntegrationError
 
 Residual = Callable[[np.ndarray], np.ndarray]
-STEPS = np.array([1e-7, 1e-8, 1e-9])  # finite-difference steps: y (m), psi (rad), spin (-)
-SCALE = np.array([1e2, 1e2, 1.0])  # residual weights: lateral (m/s^2), yaw, spin (rad/s^2)
+STEPS = (1e-7, 1e-8, 1e-9)  # finite-difference steps per wheelset: y (m), psi (rad), spin (-)
+SCALE = (1e2, 1e2, 1.0)  # residual weights: lateral (m/s^2), yaw, spin (rad/s^2)
 TOLERANCE = 1e-9  # on the weighted residual
 MAX_ITERATIONS = 50
 
 
-def newton(residual: Residual, start: np.ndarray) -> np.ndarray:
+def newton(residual: Residual, start: np.ndarray, steps: np.ndarray) -> np.ndarray:
     """The root of residual near start, by Newton's method with a finite-difference Jacobian
-    and step halving; IntegrationError where it does not converge."""
+    (one step per unknown) and step halving; IntegrationError where it does not converge."""
     z = np.asarray(start, dtype=float)
     r = residual(z)
+    units = np.eye(z.size)
     for _ in range(MAX_ITERATIONS):
         if np.max(np.abs(r)) < TOLERANCE:
             return z
-        units = np.eye(3)
         jacobian = np.column_stack(
-            [(residual(z + STEPS[i] * units[i]) - r) / STEPS[i] for i in range(3)]
+            [(residual(z + steps[i] * units[i]) - r) / steps[i] for i in range(z.size)]
         )
         delta = np.linalg.solve(jacobian, -r)
         for _ in range(30):  # halve until the residual falls
@@ -47,16 +47,17 @@ def newton(residual: Residual, start: np.ndarray) -> np.ndarray:
 
 
 def steady_curving(
-    accelerations: Callable[[float, float, float], np.ndarray],
-    y0: float,
-    psi0: float,
-) -> tuple[float, float, float]:
-    """(y, psi, spin ratio) where accelerations(y, psi, spin ratio) -> (y_dd, psi_dd, omega_dot)
-    vanish, every wheelset alike, from the linear estimate (y0, psi0) and pure rolling. The spin
-    ratio is the wheels' omega r0 / V."""
+    accelerations: Callable[[np.ndarray], np.ndarray], start: list[tuple[float, float]]
+) -> list[tuple[float, float, float]]:
+    """(y, psi, spin ratio) per wheelset where accelerations(z) -> (y_dd, psi_dd, omega_dot) per
+    wheelset vanish, z holding (y, psi, spin ratio - 1) per wheelset, from the linear estimates
+    `start` and pure rolling. The spin ratio is the wheels' omega r0 / V."""
+    n = len(start)
+    scale = np.tile(SCALE, n)
 
     def residual(z: np.ndarray) -> np.ndarray:
-        return accelerations(float(z[0]), float(z[1]), 1.0 + float(z[2])) * SCALE
+        return accelerations(z) * scale
 
-    z = newton(residual, np.array([y0, psi0, 0.0]))
-    return float(z[0]), float(z[1]), 1.0 + float(z[2])
+    z0 = np.array([v for y, psi in start for v in (y, psi, 0.0)])
+    z = newton(residual, z0, np.tile(STEPS, n))
+    return [(float(z[3 * i]), float(z[3 * i + 1]), 1.0 + float(z[3 * i + 2])) for i in range(n)]

@@ -1,19 +1,23 @@
 """Lateral and yaw dynamics of the wheelset (eqs 7-8, model.md section 8), in two forms.
 
 Force-based form (used in simulation), track frame, y left, psi from the track tangent:
-  m  y_dd  = sum FY_creep + F_normal_y - k_y y - c_y y_d + m_axle (g phi0 sgn(kappa) - V^2 kappa)
-  I_z psi_dd = a (Fx_r - Fx_l) + Mz_l + Mz_r - k_psi psi - c_psi psi_d
+  m  y_dd  = F_rail - k_y (y - y_ref) - c_y y_d + m_axle (g phi0 sgn(kappa) - V^2 kappa)
+  I_z psi_dd = a (Fx_r - Fx_l) + (Mz_l + Mz_r) cos(delta0) - k_psi (psi - psi_ref) - c_psi psi_d
                - I_z (V_dot kappa + V^2 dkappa/ds)                        (track tangent turns)
                - I_y Omega (lambda y_d / a - sgn(kappa) V dphi0/ds)        (gyroscopic, roll rate)
-F_normal_y = sin(delta0) (N_r - N_l) is the lateral part of the normal forces. The body share's
-unbalanced lateral force (m_axle - m) is passed through the suspension quasi-statically.
+F_rail is every rail force across the track: creep, the tread normal forces' lateral parts
+sin(delta0) (N_r - N_l), and the flanges (wheelset.lateral_force). The body share's unbalanced
+lateral force (m_axle - m) is passed through the suspension quasi-statically. The suspension
+holds the wheelset to its bogie (y_ref, psi_ref: the bogie's chord, vehicle.suspension_reference),
+or to the track centreline for free wheelsets.
 
 Linear form: the same equations with unsaturated Kalker forces scaled by the law's small-creep
-factor q0, Omega = V/r0 and no braking, written M x_dd + C x_d + K x = F with x = (y, psi). It
-reproduces the paper's matrices (reading l as a, K as lambda, sigma as delta0) and adds the terms
-the paper drops (2 f33/V and 2 f23 in the yaw row, the cos(delta0) factors); the gyroscopic terms
-are rederived: the yaw-rate term (delta0) sits in the lateral row and the roll-rate term
-(lambda / a) in the yaw row, see docs/model.md section 8.
+factor q0, Omega = V/r0, no braking, no flange and the suspension to the centreline, written
+M x_dd + C x_d + K x = F with x = (y, psi). It reproduces the paper's matrices (reading l as a,
+K as lambda, sigma as delta0) and adds the terms the paper drops (2 f33/V and 2 f23 in the yaw
+row, the cos(delta0) factors, the suspension's roll moment through the wheel loads); the
+gyroscopic terms are rederived: the yaw-rate term (delta0) sits in the lateral row and the
+roll-rate term (lambda / a) in the yaw row, see docs/model.md section 8.
 """
 
 from __future__ import annotations
@@ -39,20 +43,21 @@ def matrices(
     c, sd = math.cos(p.delta0), math.sin(p.delta0)
     spin = V / p.r0
     f11, f22, f23, f33 = (q0 * p.f11, q0 * p.f22, q0 * p.f23, q0 * p.f33)
+    roll = 1.0 - sd * p.r0 / p.a  # the suspension's roll moment shifts the wheel loads
     M = np.diag([p.m_wheelset, p.I_z])
     C = np.array(
         [
-            [2 * f22 * c / V + p.c_y, 2 * f23 * c * c / V - sd * p.I_y * spin / p.a],
+            [2 * f22 * c / V + p.c_y * roll, 2 * f23 * c * c / V - sd * p.I_y * spin / p.a],
             [
-                -2 * f23 / V + p.I_y * spin * p.conicity / p.a,
-                2 * f11 * p.a**2 / V + 2 * f33 * c / V + p.c_psi,
+                -2 * f23 * c / V + p.I_y * spin * p.conicity / p.a,
+                2 * f11 * p.a**2 / V + 2 * f33 * c * c / V + p.c_psi,
             ],
         ]
     )
     K = np.array(
         [
-            [p.k_y, -2 * f22 * c],
-            [2 * f11 * p.a * p.conicity / p.r0, p.k_psi + 2 * f23],
+            [p.k_y * roll, -2 * f22 * c],
+            [2 * f11 * p.a * p.conicity / p.r0, p.k_psi + 2 * f23 * c],
         ]
     )
     return M, C, K
@@ -80,7 +85,7 @@ def forcing(
     )
     m_yaw = (
         -2 * q0 * p.f11 * p.a**2 * kappa
-        - 2 * q0 * p.f33 * c * kappa
+        - 2 * q0 * p.f33 * c * c * kappa
         - p.I_z * (V_dot * kappa + V * V * dkappa_ds)
         + p.I_y * spin * sign(kappa) * V * dcant_ds
     )
@@ -116,10 +121,20 @@ def kinematic_frequency(params: VehicleParams, V: float) -> float:
     return V * math.sqrt(params.conicity / (params.a * params.r0)) / (2.0 * math.pi)
 
 
-def steady_state(params: VehicleParams, V: float, kappa: float, cant: float, q0: float = 1.0):
-    """Steady curving solution (y, psi) of K x = F of the linear form."""
+def steady_state(
+    params: VehicleParams,
+    V: float,
+    kappa: float,
+    cant: float,
+    q0: float = 1.0,
+    y_ref: float = 0.0,
+    psi_ref: float = 0.0,
+):
+    """Steady curving solution (y, psi) of K x = F of the linear form, the suspension holding
+    the wheelset at (y_ref, psi_ref)."""
     _, _, K = matrices(params, V, q0)
-    return np.linalg.solve(K, forcing(params, V, kappa, cant, q0=q0))
+    held = np.array([K[0, 0] * y_ref, params.k_psi * psi_ref])
+    return np.linalg.solve(K, forcing(params, V, kappa, cant, q0=q0) + held)
 
 
 def lateral_yaw_accelerations(
@@ -135,23 +150,24 @@ def lateral_yaw_accelerations(
     psi: float,
     psi_dot: float,
     spin: float,
-    lateral_creep: float,
+    rail_lateral: float,
     yaw_creep: float,
-    normal_diff: float,
+    y_ref: float = 0.0,
+    psi_ref: float = 0.0,
 ) -> tuple[float, float]:
     """(y_dd, psi_dd) of the force-based form.
 
-    lateral_creep: sum of track-frame lateral creep forces (N); yaw_creep: a (Fx_r - Fx_l) +
-    Mz_l + Mz_r (N m); normal_diff: N_r - N_l (N); spin: the axle's mean omega (rad/s).
+    rail_lateral: every rail force across the track (N, wheelset.lateral_force); yaw_creep: the
+    creep forces' yaw moment (N m, wheelset.yaw_moment); spin: the axle's mean omega (rad/s);
+    y_ref, psi_ref: where the suspension holds the wheelset (m, rad).
     """
     p = params
     kap_sign = sign(kappa)
     f_curve = p.axle_mass * (p.g * cant * kap_sign - V * V * kappa)
-    f_normal = math.sin(p.delta0) * normal_diff
-    f_y = lateral_creep + f_normal - p.k_y * y - p.c_y * y_dot + f_curve  # eq (7)
+    f_y = rail_lateral - p.k_y * (y - y_ref) - p.c_y * y_dot + f_curve  # eq (7)
     m_z = (
         yaw_creep
-        - p.k_psi * psi
+        - p.k_psi * (psi - psi_ref)
         - p.c_psi * psi_dot
         - p.I_z * (V_dot * kappa + V * V * dkappa_ds)
         - p.I_y * spin * (p.conicity * y_dot / p.a - kap_sign * V * dcant_ds)

@@ -74,6 +74,13 @@ class VehicleParams:
     f33: float = 3120.0  # spin (N m^2)
     f_table_unassigned: float = 2.563e6  # Table 1's 2.563e6 N: no consistent role, unused (N)
     saturation: str = "polach"  # creep force law: polach | she | linear
+    # flange contact (wheelset.py): off for the paper's wheelset, which has none
+    flange_contact: bool = False  # a stiff, damped flange beyond the clearance (-)
+    flange_clearance: float = 0.0075  # lateral play each side before flange contact (m)
+    flange_angle: float = math.radians(70.0)  # flange contact angle gamma (rad)
+    flange_stiffness: float = 1.46e7  # flange normal force per lateral penetration (N/m)
+    flange_damping: float = 2.0e4  # (N s/m)
+    flange_mu: float = 0.3  # friction at the flange contact (-)
     # brake, eq (24): T_b = p * A * mu_pad * n_pad * R_d per axle
     pad_area: float = 0.03  # brake piston area A (m^2), assumption
     pad_mu: float = 0.35  # pad-disc friction coefficient (-), assumption
@@ -106,6 +113,10 @@ class VehicleParams:
                 raise ParameterError(spec.name, value, f"an integer in [{low}, {high}]")
             if spec.name in _RANGES:
                 _check_range(spec.name, value, *_RANGES[spec.name])
+        if not isinstance(self.flange_contact, bool):
+            raise ParameterError("flange_contact", self.flange_contact, "true or false")
+        if not isinstance(self.solid_axle, bool):
+            raise ParameterError("solid_axle", self.solid_axle, "true or false")
         if self.saturation not in SATURATION_LAWS:
             raise ParameterError("saturation", self.saturation, f"one of {SATURATION_LAWS}")
         if self.valve_type not in VALVE_TYPES:
@@ -212,6 +223,11 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "f23": (0.0, 1e8, True),
     "f33": (0.0, 1e8, True),
     "f_table_unassigned": (0.0, 1e10, True),
+    "flange_clearance": (0.0, 0.1, False),
+    "flange_angle": (0.0, 1.5, False),
+    "flange_stiffness": (0.0, 1e10, False),
+    "flange_damping": (0.0, 1e8, True),
+    "flange_mu": (0.0, 1.0, True),
     "pad_area": (0.0, 1.0, True),
     "pad_mu": (0.0, 1.0, True),
     "n_pad": (0, 16, True),
@@ -275,6 +291,7 @@ _LRV: dict[str, Any] = {
     "n_pad": 4,  # two discs per axle, two pad faces each
     "friction_radius": 0.21,
     "p_max": 6.0e5,
+    "flange_contact": True,
 }
 
 # A UIC-Z1-type coach: sources and assumptions in docs/model.md section 10
@@ -320,6 +337,7 @@ _COACH: dict[str, Any] = {
     "valve_group": "axle",
     "hold_leak": 2000.0,  # 0.02 bar/s while holding (Pa/s), assumption
     "cylinder_volume": 0.004,  # four 1 L disc brake cylinders per axle (m^3), assumption
+    "flange_contact": True,  # flange data: the defaults, docs/model.md section 10
 }
 
 PRESETS: Mapping[str, Mapping[str, Any]] = {"paper": {}, "lrv": _LRV, "coach": _COACH}

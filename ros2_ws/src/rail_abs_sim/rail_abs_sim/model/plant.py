@@ -25,11 +25,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap
+from rail_abs_sim.model.adhesion import AdhesionMap
 from rail_abs_sim.model.brake import (
     MODE_APPLY,
     DeadTime,
@@ -38,7 +37,7 @@ from rail_abs_sim.model.brake import (
     pressure_rate,
     valve_targets,
 )
-from rail_abs_sim.model.contact import peak_adhesion, polach_factor, she_factor
+from rail_abs_sim.model.contact import peak_adhesion
 from rail_abs_sim.model.equilibrium import steady_curving
 from rail_abs_sim.model.errors import InputError, IntegrationError, StateError
 from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
@@ -46,151 +45,26 @@ from rail_abs_sim.model.params import VALVE_TYPES, VehicleParams
 from rail_abs_sim.model.scenario import Scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
 from rail_abs_sim.model.track import Track
-from rail_abs_sim.model.vehicle import axle_load_changes
+from rail_abs_sim.model.vehicle import axle_load_changes, bogie_offsets, suspension_reference
+from rail_abs_sim.model.wheelset import (
+    FLANGE_SLIDE,
+    V_MIN,
+    WheelsetForces,
+    lateral_force,
+    longitudinal_force,
+    nadal_limit,
+    spin_torques,
+    wheel_y_over_q,
+    wheelset_forces,
+    yaw_moment,
+)
 
-V_MIN = 0.01  # speed floor in creepage denominators (m/s)
+__all__ = ["V_MIN", "ModelContext", "Plant", "PlantOutput", "WheelsetForces", "rhs"]
+__all__ += ["wheelset_forces"]
 _NO_WHEEL = (0.0, 0.0, 0.0)
 _NO_TRANSFER = (0.0,)
 N_STATE = 7  # states per wheelset
 I_Y, I_YD, I_PSI, I_PSID, I_WL, I_WR, I_P = range(N_STATE)
-
-
-class WheelsetForces(NamedTuple):
-    """Everything the contact model gives for one wheelset at one state."""
-
-    gx_l: float  # longitudinal creepage, left (-)
-    gx_r: float  # longitudinal creepage, right (-)
-    gy: float  # lateral creepage (-)
-    gsp_l: float  # spin creepage, left (1/m)
-    gsp_r: float  # spin creepage, right (1/m)
-    fx_l: float  # longitudinal creep force, wheelset frame, left (N)
-    fx_r: float  # right (N)
-    fy_l: float  # lateral creep force in the contact plane, left (N)
-    fy_r: float  # right (N)
-    mz_l: float  # spin moment, left (N m)
-    mz_r: float  # right (N m)
-    FX_l: float  # longitudinal force, track frame, left (N)
-    FX_r: float  # right (N)
-    FY_l: float  # lateral force, track frame, left (N)
-    FY_r: float  # right (N)
-    n_l: float  # normal force, left (N)
-    n_r: float  # right (N)
-    mu_l: float  # available adhesion at the slip speed, left (-)
-    mu_r: float  # right (-)
-    w_l: float  # slip speed, left (m/s)
-    w_r: float  # right (m/s)
-    q_l: float  # saturation factor F_sat/F_lin, left (-)
-    q_r: float  # right (-)
-    r_l: float  # rolling radius, left (m)
-    r_r: float  # right (m)
-
-
-class _Constants(NamedTuple):
-    """Per-parameter-set constants of the contact model, computed once."""
-
-    r0: float
-    a: float
-    conicity: float
-    cos_d: float
-    sin_d: float
-    f11: float
-    f22: float
-    f23: float
-    f33: float
-    law: str
-    axle_load: float
-    axle_mass: float
-    roll_height: float
-    g: float
-    I_y: float
-
-
-_CONSTANTS: dict[int, tuple[VehicleParams, _Constants]] = {}
-
-
-def _constants(p: VehicleParams) -> _Constants:
-    cached = _CONSTANTS.get(id(p))
-    if cached is not None and cached[0] is p:
-        return cached[1]
-    consts = _Constants(
-        p.r0, p.a, p.conicity, math.cos(p.delta0), math.sin(p.delta0), p.f11, p.f22, p.f23,
-        p.f33, p.saturation, p.axle_load, p.axle_mass, p.roll_height, p.g, p.I_y,
-    )  # fmt: skip
-    if len(_CONSTANTS) > 64:
-        _CONSTANTS.clear()
-    _CONSTANTS[id(p)] = (p, consts)
-    return consts
-
-
-def wheelset_forces(
-    p: VehicleParams,
-    cond: AdhesionCondition,
-    V: float,
-    kappa: float,
-    cant: float,
-    y: float,
-    y_dot: float,
-    psi: float,
-    psi_dot: float,
-    omega_l: float,
-    omega_r: float,
-    load_transfer: float = 0.0,
-) -> WheelsetForces:
-    """Creepages, normal forces and saturated creep forces of one wheelset (eqs 1-6, 9-19).
-
-    The same equations as creepage.py, normal.py and contact.py, inlined for speed.
-    """
-    c = _constants(p)
-    a = c.a
-    v_ref = V if V > V_MIN else V_MIN
-    inv_v = 1.0 / v_ref
-    r_l = c.r0 + c.conicity * y  # section 3: rolling radii
-    r_r = c.r0 - c.conicity * y
-    # slip velocities, numerators of eqs (1)-(6)
-    vx_l = V * (1.0 - a * kappa) - a * psi_dot - r_l * omega_l  # eq (4)
-    vx_r = V * (1.0 + a * kappa) + a * psi_dot - r_r * omega_r  # eq (1)
-    vy = y_dot - V * psi  # eqs (2), (5)
-    yaw_abs = (psi_dot + V * kappa) * c.cos_d
-    gx_l, gx_r, gy = vx_l * inv_v, vx_r * inv_v, vy * inv_v
-    gsp_l = (-omega_l * c.sin_d + yaw_abs) * inv_v  # eq (6)
-    gsp_r = (omega_r * c.sin_d + yaw_abs) * inv_v  # eq (3)
-    # eqs (13)-(14), quasi-static (normal.normal_forces)
-    u_lat = c.g * cant * ((kappa > 0.0) - (kappa < 0.0)) - V * V * kappa
-    gyro = c.I_y * 0.5 * (omega_l + omega_r) * (psi_dot + V * kappa)
-    half = 0.5 * (c.axle_load + load_transfer)
-    half_diff = 0.5 * (c.roll_height * c.axle_mass * u_lat - gyro) / a
-    half_diff = -half if half_diff < -half else min(half_diff, half)
-    n_l, n_r = half + half_diff, half - half_diff
-    # Kalker linear, Garg & Dukkipati: force on the wheel
-    lin_fx_l, lin_fx_r = -c.f11 * gx_l, -c.f11 * gx_r
-    lin_fy_l = -c.f22 * gy - c.f23 * gsp_l
-    lin_fy_r = -c.f22 * gy - c.f23 * gsp_r
-    # eqs (15)-(19): falling friction at the slip speed, then saturation
-    w_l, w_r = math.hypot(vx_l, vy), math.hypot(vx_r, vy)
-    mu_l = cond.mu(w_l)
-    mu_r = cond.mu(w_r)
-    q_l = _factor(c.law, math.hypot(lin_fx_l, lin_fy_l), mu_l * n_l, cond)
-    q_r = _factor(c.law, math.hypot(lin_fx_r, lin_fy_r), mu_r * n_r, cond)
-    fx_l, fy_l = q_l * lin_fx_l, q_l * lin_fy_l
-    fx_r, fy_r = q_r * lin_fx_r, q_r * lin_fy_r
-    mz_l = q_l * (c.f23 * gy - c.f33 * gsp_l)
-    mz_r = q_r * (c.f23 * gy - c.f33 * gsp_r)
-    # eqs (9)-(12): projection onto the track frame (small yaw)
-    fyh_l, fyh_r = fy_l * c.cos_d, fy_r * c.cos_d
-    return WheelsetForces(
-        gx_l, gx_r, gy, gsp_l, gsp_r, fx_l, fx_r, fy_l, fy_r, mz_l, mz_r,
-        fx_l - psi * fyh_l, fx_r - psi * fyh_r, psi * fx_l + fyh_l, psi * fx_r + fyh_r,
-        n_l, n_r, mu_l, mu_r, w_l, w_r, q_l, q_r, r_l, r_r,
-    )  # fmt: skip
-
-
-def _factor(law: str, f_lin: float, mu_n: float, cond: AdhesionCondition) -> float:
-    """Saturation factor q = F_sat / F_lin of the named law (contact.py)."""
-    if law == "polach":
-        return polach_factor(f_lin, mu_n, cond.kA, cond.kS)
-    if law == "she":
-        return she_factor(f_lin, mu_n)
-    return 1.0
 
 
 @dataclass(frozen=True)
@@ -207,11 +81,6 @@ def resistance(p: VehicleParams, V: float) -> float:
     return p.davis_a + p.davis_b * V + p.davis_c * V * V if V > 0.0 else 0.0
 
 
-def spin_torque(f: WheelsetForces) -> tuple[float, float]:
-    """Creep torques spinning the wheels up, -r Fx per wheel (N m); positive in braking."""
-    return -f.r_l * f.fx_l, -f.r_r * f.fx_r
-
-
 def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray:
     """dx/dt of the model. u: cylinder pressure command per axle (Pa), no dead time.
 
@@ -222,6 +91,8 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
     kappa, cant, theta, dkappa, dcant = ctx.track.at(s)
     cond = ctx.adhesion.at(s, t)
     n = p.n_axles
+    cos_d, sin_d = math.cos(p.delta0), math.sin(p.delta0)
+    refs = [suspension_reference(kappa, x_i) for x_i in bogie_offsets(p)]
     dx = np.zeros_like(x, dtype=float)
     dx[0] = V
     V_dot, axle_fx = 0.0, [0.0] * n
@@ -231,19 +102,20 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
         for i in range(n):
             y, yd, psi, psid, wl, wr, _pc = x[2 + N_STATE * i : 2 + N_STATE * (i + 1)].tolist()
             forces.append(
-                wheelset_forces(p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, transfers[i])
+                wheelset_forces(
+                    p, cond, V, kappa, cant, y, yd, psi, psid, wl, wr, transfers[i], refs[i][0]
+                )
             )
-        axle_fx = [f.FX_l + f.FX_r for f in forces]
-        total_fx = sum(axle_fx)
-        V_dot = (
-            total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, V)
-        ) / p.vehicle_mass
+        axle_fx = [longitudinal_force(f, kappa, p.a, cos_d) for f in forces]
+        V_dot = (sum(axle_fx) - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, V)) / (
+            p.vehicle_mass
+        )
     dx[1] = V_dot if (V > 0.0 or V_dot > 0.0) else 0.0  # eqs (20)-(21) restated
     for i, f in enumerate(forces):
         base = 2 + N_STATE * i
         y, yd, psi, psid, wl, wr, pc = x[base : base + N_STATE].tolist()
         t_brake = pc * p.brake_gain  # eq (24)
-        tq_l, tq_r = spin_torque(f)
+        tq_l, tq_r = spin_torques(f, sin_d)
         if p.solid_axle:  # eqs (22)-(23) summed over the axle
             wd = _spin_rate(0.5 * (wl + wr), tq_l + tq_r, t_brake, p.I_y)
             wdl = wdr = wd
@@ -251,22 +123,9 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
             wdl = _spin_rate(wl, tq_l, 0.5 * t_brake, 0.5 * p.I_y)
             wdr = _spin_rate(wr, tq_r, 0.5 * t_brake, 0.5 * p.I_y)
         ydd, psidd = lateral_yaw_accelerations(
-            p,
-            V,
-            V_dot,
-            kappa,
-            cant,
-            dkappa,
-            dcant,
-            y,
-            yd,
-            psi,
-            psid,
-            0.5 * (wl + wr),
-            f.FY_l + f.FY_r,
-            p.a * (f.fx_r - f.fx_l) + f.mz_l + f.mz_r,
-            f.n_r - f.n_l,
-        )
+            p, V, V_dot, kappa, cant, dkappa, dcant, y, yd, psi, psid, 0.5 * (wl + wr),
+            lateral_force(f, sin_d), yaw_moment(f, p.a, cos_d), *refs[i],
+        )  # fmt: skip
         dx[base : base + N_STATE] = (
             yd,
             ydd,
@@ -319,6 +178,13 @@ class TruthSample:
     force_y_right: tuple[float, ...]
     normal_force_left: tuple[float, ...]
     normal_force_right: tuple[float, ...]
+    wheel_load_left: tuple[float, ...]
+    wheel_load_right: tuple[float, ...]
+    flange_force_left: tuple[float, ...]
+    flange_force_right: tuple[float, ...]
+    y_q_left: tuple[float, ...]
+    y_q_right: tuple[float, ...]
+    nadal_limit: float  # 0 without flange contact (-)
     mu_available_left: tuple[float, ...]
     mu_available_right: tuple[float, ...]
     slip_speed_left: tuple[float, ...]
@@ -392,12 +258,19 @@ class Plant:
         self.adhesion = scenario.adhesion()
         self.context = ModelContext(params, self.track, self.adhesion)
         self._mass = params.vehicle_mass
-        self._contact_force = 0.0  # sum FX of the last evaluation (N)
-        self._axle_fx = [0.0] * self.n_axles  # FX per axle of the last evaluation (N)
-        cos_d = math.cos(params.delta0)
+        # each axle's longitudinal force of the last evaluation (N, wheelset.longitudinal_force)
+        self._axle_fx = [0.0] * self.n_axles
+        cos_d = self._cos_d = math.cos(params.delta0)
+        self._sin_d = math.sin(params.delta0)
+        self._offsets = bogie_offsets(params)
+        flange = params.flange_contact
+        self._nadal = nadal_limit(params.flange_angle, params.flange_mu) if flange else 0.0
         # Kalker slopes of the lateral force per lateral velocity and of the yaw moment per yaw
-        # rate, times V: f22 cos(delta) and f11 a^2 + f33 cos(delta) (per wheel)
-        self._lateral_slopes = (params.f22 * cos_d, params.f11 * params.a**2 + params.f33 * cos_d)
+        # rate, times V: f22 cos(delta) and f11 a^2 + f33 cos^2(delta) (per wheel)
+        self._lateral_slopes = (
+            params.f22 * cos_d,
+            params.f11 * params.a**2 + params.f33 * cos_d * cos_d,
+        )
         self.t = 0.0
         self.k = 0
         self.s = scenario.s0
@@ -415,8 +288,8 @@ class Plant:
         k = params.axles_per_bogie
         self._bogie = tuple(i // k if params.n_bogies else 0 for i in range(n))
         self.locked_l, self.locked_r = [False] * n, [False] * n
-        omega0 = self.V / params.r0 * self._init_lateral()
-        self.omega_l, self.omega_r = [omega0] * n, [omega0] * n
+        omega0 = [self.V / params.r0 * ratio for ratio in self._init_lateral()]
+        self.omega_l, self.omega_r = list(omega0), list(omega0)
         self._dead = DeadTime(params.dead_time, self.dt, (0.0,) * n)
         self._sensors = SensorModel(scenario.sensors, n)
         self._ahead = False  # the coming period is integrated, its valve command still owed
@@ -431,30 +304,41 @@ class Plant:
 
     # -------------------------------------------------------------- state access
 
-    def _init_lateral(self) -> float:
+    def _init_lateral(self) -> list[float]:
         """Start on the steady curving state where the scenario asks (initial.lateral: steady):
         that of the force-based model integrated here, from the linear one as the first guess
-        (equilibrium.py). Returns the wheels' spin ratio omega r0 / V there (1 otherwise)."""
+        (equilibrium.py). Returns each wheelset's spin ratio omega r0 / V there (1 otherwise)."""
+        n = self.n_axles
         if self.scenario.initial_lateral != "steady" or self.V <= 0.0:
-            return 1.0
+            return [1.0] * n
         kappa, cant, *_ = self.track.at(self.s)
         cond = self.adhesion.at(self.s, 0.0)
         q0 = small_creep_factor(self.params, cond.kA, cond.kS)
-        y0, psi0 = steady_state(self.params, self.V, kappa, cant, q0)
-        y, psi, spin = steady_curving(self._coasting_accelerations, float(y0), float(psi0))
-        self.y = [y] * self.n_axles
-        self.psi = [psi] * self.n_axles
-        return spin
+        start = []
+        for x in self._offsets:
+            y_ref, psi_ref = suspension_reference(kappa, x)
+            y0, psi0 = steady_state(self.params, self.V, kappa, cant, q0, y_ref, psi_ref)
+            start.append((float(y0), float(psi0)))
+        states = steady_curving(self._coasting_accelerations, start)
+        self.y = [y for y, _, _ in states]
+        self.psi = [psi for _, psi, _ in states]
+        return [spin for _, _, spin in states]
 
-    def _coasting_accelerations(self, y: float, psi: float, spin: float) -> np.ndarray:
-        """(y_dd, psi_dd, omega_dot) of the leading wheelset at the start, unbraked, with every
-        wheelset at (y, psi), at rest laterally, and spinning at spin x V / r0 (rhs)."""
-        omega = spin * self.V / self.params.r0
+    def _coasting_accelerations(self, z: np.ndarray) -> np.ndarray:
+        """(y_dd, psi_dd, omega_dot) per wheelset at the start, unbraked, at rest laterally, at
+        z's (y, psi, spin ratio - 1) per wheelset (rhs)."""
         x = [self.s, self.V]
-        for _ in range(self.n_axles):
+        scale = self.V / self.params.r0
+        for i in range(self.n_axles):
+            y, psi, spin = z[3 * i : 3 * i + 3].tolist()
+            omega = (1.0 + spin) * scale
             x += [y, 0.0, psi, 0.0, omega, omega, 0.0]
         dx = rhs(0.0, np.array(x), np.zeros(self.n_axles), self.context)
-        return np.array([dx[2 + I_YD], dx[2 + I_PSID], 0.5 * (dx[2 + I_WL] + dx[2 + I_WR])])
+        out = []
+        for i in range(self.n_axles):
+            base = 2 + N_STATE * i
+            out += [dx[base + I_YD], dx[base + I_PSID], 0.5 * (dx[base + I_WL] + dx[base + I_WR])]
+        return np.array(out)
 
     def state_vector(self) -> np.ndarray:
         """The state as rhs's x."""
@@ -487,21 +371,21 @@ class Plant:
         self._geom = self.track.at(self.s)
         kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
         self._cond = self.adhesion.at(self.s, self.t)
+        self._refs = [suspension_reference(kappa, x) for x in self._offsets]
         if self.n_axles == 1:
             self._forces = self._forces_with(_NO_TRANSFER, kappa, cant)
         else:  # the load transfer of these very forces: one fixed-point pass from the last ones
             forces = self._forces_with(axle_load_changes(p, self._axle_fx), kappa, cant)
-            axle_fx = [f.FX_l + f.FX_r for f in forces]
+            axle_fx = [longitudinal_force(f, kappa, p.a, self._cos_d) for f in forces]
             self._forces = self._forces_with(axle_load_changes(p, axle_fx), kappa, cant)
         if self.stopped:
             self.V_dot = 0.0
             return
         total_fx = 0.0
         for i, f in enumerate(self._forces):
-            fx = f.FX_l + f.FX_r
+            fx = longitudinal_force(f, kappa, p.a, self._cos_d)
             self._axle_fx[i] = fx  # the next evaluation's first guess of the load transfer
             total_fx += fx
-        self._contact_force = total_fx
         self.V_dot = (
             total_fx - p.vehicle_mass * p.g * math.sin(theta) - resistance(p, self.V)
         ) / p.vehicle_mass
@@ -514,7 +398,7 @@ class Plant:
         return [
             wheelset_forces(
                 p, cond, V, kappa, cant, self.y[i], self.yd[i], self.psi[i], self.psid[i],
-                self.omega_l[i], self.omega_r[i], transfers[i],
+                self.omega_l[i], self.omega_r[i], transfers[i], self._refs[i][0],
             )
             for i in range(self.n_axles)
         ]  # fmt: skip
@@ -633,7 +517,7 @@ class Plant:
         spin_plan = [self._spin_plan(i, h, v_ref) for i in range(self.n_axles)]
         # vehicle equation, implicit in the creep forces: M dV = h (F0 + G - C_V dV + C_r d_omega)
         mass = self._mass
-        force0 = self._contact_force
+        force0 = sum(self._axle_fx)
         gravity = -mass * p.g * math.sin(theta) - resistance(p, V)
         rhs_v = force0 + gravity
         lhs_v = mass
@@ -671,7 +555,7 @@ class Plant:
         t_brake = self.pressure[i] * p.brake_gain  # eq (24)
         left = (f.q_l * p.f11 / v_ref, f.r_l, self.omega_l[i])
         right = (f.q_r * p.f11 / v_ref, f.r_r, self.omega_r[i])
-        tq_l, tq_r = -f.r_l * f.fx_l, -f.r_r * f.fx_r  # creep torques, positive in braking
+        tq_l, tq_r = spin_torques(f, self._sin_d)  # creep torques, positive in braking
         if p.solid_axle:  # eqs (22) + (23) on one axle
             omega = 0.5 * (left[2] + right[2])
             return [_spin_dof(left, right, omega, tq_l + tq_r, t_brake, p.I_y, h, v_ref)]
@@ -701,29 +585,27 @@ class Plant:
         lat_slope, yaw_slope = self._lateral_slopes
         for i, f in enumerate(self._forces):
             ydd, psidd = lateral_yaw_accelerations(
-                p,
-                self.V,
-                self.V_dot,
-                kappa,
-                cant,
-                dkappa,
-                dcant,
-                self.y[i],
-                self.yd[i],
-                self.psi[i],
-                self.psid[i],
-                0.5 * (self.omega_l[i] + self.omega_r[i]),
-                f.FY_l + f.FY_r,
-                p.a * (f.fx_r - f.fx_l) + f.mz_l + f.mz_r,
-                f.n_r - f.n_l,
-            )
+                p, self.V, self.V_dot, kappa, cant, dkappa, dcant, self.y[i], self.yd[i],
+                self.psi[i], self.psid[i], 0.5 * (self.omega_l[i] + self.omega_r[i]),
+                lateral_force(f, self._sin_d), yaw_moment(f, p.a, self._cos_d), *self._refs[i],
+            )  # fmt: skip
             q_sum = f.q_l + f.q_r  # -d(force)/d(velocity): secant creep damping plus dampers
-            damp_y = (q_sum * lat_slope / v_ref + p.c_y) / p.m_wheelset
+            damp_y = (q_sum * lat_slope / v_ref + p.c_y + self._flange_damping(f)) / p.m_wheelset
             damp_psi = (q_sum * yaw_slope / v_ref + p.c_psi) / p.I_z
             self.yd[i] += h * ydd / (1.0 + h * damp_y)
             self.psid[i] += h * psidd / (1.0 + h * damp_psi)
             self.y[i] += h * self.yd[i]
             self.psi[i] += h * self.psid[i]
+
+    def _flange_damping(self, f: WheelsetForces) -> float:
+        """-d(flange force)/d(y_dot) of a wheelset in flange contact (N s/m): the damper's part
+        and the friction's below FLANGE_SLIDE; 0 off the flange."""
+        if f.flange_l == 0.0 and f.flange_r == 0.0:
+            return 0.0
+        p = self.params
+        sin_g, cos_g = math.sin(p.flange_angle), math.cos(p.flange_angle)
+        normal = f.flange_l + f.flange_r
+        return normal * p.flange_mu * cos_g * cos_g / FLANGE_SLIDE + p.flange_damping * sin_g
 
     def _stop(self, h: float, V: float, V_new: float) -> None:
         """The vehicle comes to rest inside this sub-step; the wheels stop with it."""
@@ -774,6 +656,7 @@ class Plant:
             return tuple(0.0 if rest else float(getattr(f, name)) for f in fs)
 
         gx_l, gx_r, gy = col("gx_l"), col("gx_r"), col("gy")
+        y_q = [wheel_y_over_q(f, self._sin_d) for f in fs]
         return TruthSample(
             step=self.k,
             s=self.s,
@@ -801,6 +684,13 @@ class Plant:
             force_y_right=col("FY_r"),
             normal_force_left=tuple(f.n_l for f in fs),
             normal_force_right=tuple(f.n_r for f in fs),
+            wheel_load_left=tuple(f.load_l for f in fs),
+            wheel_load_right=tuple(f.load_r for f in fs),
+            flange_force_left=tuple(f.flange_l for f in fs),
+            flange_force_right=tuple(f.flange_r for f in fs),
+            y_q_left=tuple(yq[0] for yq in y_q),
+            y_q_right=tuple(yq[1] for yq in y_q),
+            nadal_limit=self._nadal,
             mu_available_left=self._peak_adhesion("l"),
             mu_available_right=self._peak_adhesion("r"),
             slip_speed_left=col("w_l"),

@@ -39,6 +39,21 @@ def axle_positions(p: VehicleParams) -> list[float]:
     return [x + xi for x in spread(p.n_bogies, p.pivot_spacing) for xi in within]
 
 
+def bogie_offsets(p: VehicleParams) -> list[float]:
+    """Each axle's position ahead of its bogie's pivot (m); 0 for free wheelsets."""
+    if p.n_bogies == 0:
+        return [0.0] * p.n_axles
+    return spread(p.axles_per_bogie, p.bogie_wheelbase) * p.n_bogies
+
+
+def suspension_reference(kappa: float, offset: float) -> tuple[float, float]:
+    """(y_ref, psi_ref): where a bogie holds an axle `offset` ahead of its pivot, relative to the
+    track at that axle (m, rad), eq (V7). The bogie follows the track at its pivot, along the
+    tangent there: the axle's track has turned by kappa x and bent away by kappa x^2 / 2, so the
+    bogie holds the leading axle at an angle of attack toward the outer rail."""
+    return -0.5 * kappa * offset * offset, -kappa * offset
+
+
 def shared_pitch(moment: float, positions: Sequence[float]) -> list[float]:
     """The load each support gains from a pitch moment (N m, positive: front down), as a rigid
     beam on equal springs: moment x_i / sum x^2 (eq (V6)); none where all sit at the centre."""
