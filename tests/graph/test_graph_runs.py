@@ -46,7 +46,9 @@ CUTOUT = 1.0  # the paper scenario's cut-out speed (m/s)
 # Stated overshoot allowance (-): the valve acts after a 20 ms dead time and a 0.1 s vent lag, and
 # the slip keeps rising meanwhile; at low speed the same wheel deceleration is a larger slip, so
 # the overshoot grows towards the cut-out speed (0.03 at 15 m/s, 0.06 near 1.2 m/s at 100 Hz).
-SLIP_MARGIN = 0.06
+# Issue 15's spin moment on the wheel's spin (docs/model.md section 6) brakes the wheel a little
+# more: the worst overshoot moved from 0.0598 to 0.0618 (at 1.5 m/s; the same in process).
+SLIP_MARGIN = 0.065
 TIMED_TOPICS = {"/rail/sim/timing"}  # wall-clock measurements: differ between runs by design
 
 

@@ -20,7 +20,12 @@ from rail_abs_sim.model.errors import ParameterError
 from rail_abs_sim.model.params import preset
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
-from rail_abs_sim.model.vehicle import axle_load_changes, axle_positions
+from rail_abs_sim.model.vehicle import (
+    apply_transfer,
+    axle_load_changes,
+    axle_positions,
+    load_transfer_matrix,
+)
 
 from .conftest import SCENARIOS, make_scenario
 
@@ -126,3 +131,14 @@ def test_the_load_transfer_is_that_of_the_same_instants_forces_through_adhesion_
         for f, change in zip(forces, expected, strict=True):
             worst = max(worst, abs(f.n_l + f.n_r - (p.axle_load + change)))
     assert worst < 0.002 * p.axle_load, f"{worst:.0f} N"
+
+
+@pytest.mark.parametrize("name", ["paper", "lrv", "coach"])
+def test_the_plants_load_transfer_matrix_is_the_structures_law(name):
+    """The plant applies eqs (V1)-(V6) as the linear map they are; it gives what the readable
+    axle_load_changes gives, for uneven forces on every axle."""
+    p = preset(name)
+    forces = [-9000.0 + 2500.0 * i for i in range(p.n_axles)]
+    expected = axle_load_changes(p, forces)
+    got = apply_transfer(load_transfer_matrix(p), forces)
+    assert got == pytest.approx(expected, rel=1e-12, abs=1e-9)

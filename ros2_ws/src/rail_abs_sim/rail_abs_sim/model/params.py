@@ -18,6 +18,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -151,15 +152,15 @@ class VehicleParams:
             if required and getattr(self, name) <= 0.0:
                 raise ParameterError(name, getattr(self, name), "> 0 for this structure")
 
-    # derived quantities
-    @property
+    # derived quantities, computed once (the model reads them in every step)
+    @cached_property
     def axle_mass(self) -> float:
         """Mass per axle, wheelset plus carried share (kg)."""
         if self.n_bogies == 0:
             return self.m_wheelset + self.m_carried
         return self.m_wheelset + (self.m_body / self.n_bogies + self.m_bogie) / self.axles_per_bogie
 
-    @property
+    @cached_property
     def roll_height(self) -> float:
         """Height of the centre of gravity of an axle's mass (its wheelset and carried share),
         at which the unbalanced lateral force acts in the wheel load split (m)."""
@@ -169,17 +170,17 @@ class VehicleParams:
         bogie = self.m_bogie / self.axles_per_bogie * self.h_bogie
         return (body + bogie + self.m_wheelset * self.r0) / self.axle_mass
 
-    @property
+    @cached_property
     def vehicle_mass(self) -> float:
         """Mass carried by all simulated wheelsets, M_v (kg)."""
         return self.n_axles * self.axle_mass
 
-    @property
+    @cached_property
     def axle_load(self) -> float:
         """Static axle load W on level track (N); the paper's 12262.5 N."""
         return self.axle_mass * self.g
 
-    @property
+    @cached_property
     def brake_gain(self) -> float:
         """Brake torque per cylinder pressure, A mu_pad n R_d of eq (24) (N m/Pa)."""
         return self.pad_area * self.pad_mu * self.n_pad * self.friction_radius

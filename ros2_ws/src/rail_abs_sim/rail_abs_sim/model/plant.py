@@ -45,7 +45,13 @@ from rail_abs_sim.model.params import VALVE_TYPES, VehicleParams
 from rail_abs_sim.model.scenario import Scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
 from rail_abs_sim.model.track import Track
-from rail_abs_sim.model.vehicle import axle_load_changes, bogie_offsets, suspension_reference
+from rail_abs_sim.model.vehicle import (
+    apply_transfer,
+    axle_load_changes,
+    bogie_offsets,
+    load_transfer_matrix,
+    suspension_reference,
+)
 from rail_abs_sim.model.wheelset import (
     FLANGE_SLIDE,
     V_MIN,
@@ -263,6 +269,7 @@ class Plant:
         cos_d = self._cos_d = math.cos(params.delta0)
         self._sin_d = math.sin(params.delta0)
         self._offsets = bogie_offsets(params)
+        self._transfer = load_transfer_matrix(params)  # eqs (V1)-(V6), linear in the forces
         flange = params.flange_contact
         self._nadal = nadal_limit(params.flange_angle, params.flange_mu) if flange else 0.0
         # Kalker slopes of the lateral force per lateral velocity and of the yaw moment per yaw
@@ -375,9 +382,9 @@ class Plant:
         if self.n_axles == 1:
             self._forces = self._forces_with(_NO_TRANSFER, kappa, cant)
         else:  # the load transfer of these very forces: one fixed-point pass from the last ones
-            forces = self._forces_with(axle_load_changes(p, self._axle_fx), kappa, cant)
+            forces = self._forces_with(apply_transfer(self._transfer, self._axle_fx), kappa, cant)
             axle_fx = [longitudinal_force(f, kappa, p.a, self._cos_d) for f in forces]
-            self._forces = self._forces_with(axle_load_changes(p, axle_fx), kappa, cant)
+            self._forces = self._forces_with(apply_transfer(self._transfer, axle_fx), kappa, cant)
         if self.stopped:
             self.V_dot = 0.0
             return

@@ -94,3 +94,23 @@ def axle_load_changes(p: VehicleParams, axle_fx: Sequence[float]) -> list[float]
         for gain in shared_pitch(moment, within):
             changes.append(pivots[j] / k + gain)
     return changes
+
+
+def load_transfer_matrix(p: VehicleParams) -> tuple[tuple[float, ...], ...]:
+    """axle_load_changes as the linear map it is: row i holds axle i's load change per newton of
+    each axle's longitudinal force, so that the change is sum_j row_i[j] fx_j (N/N)."""
+    n = p.n_axles
+    columns = [axle_load_changes(p, [1.0 if j == k else 0.0 for j in range(n)]) for k in range(n)]
+    return tuple(tuple(columns[k][i] for k in range(n)) for i in range(n))
+
+
+def apply_transfer(matrix: tuple[tuple[float, ...], ...], axle_fx: Sequence[float]) -> list[float]:
+    """Each axle's load change (N) for the axles' longitudinal forces (N), by the matrix of
+    load_transfer_matrix."""
+    changes: list[float] = []
+    for row in matrix:
+        change = 0.0
+        for coefficient, fx in zip(row, axle_fx, strict=True):
+            change += coefficient * fx
+        changes.append(change)
+    return changes
