@@ -21,7 +21,7 @@ on the wheel's spin through sin(delta), on the yaw through cos(delta).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from dataclasses import dataclass
 
 from rail_abs_sim.model.adhesion import AdhesionCondition
 from rail_abs_sim.model.contact import polach_factor, she_factor
@@ -31,8 +31,11 @@ V_MIN = 0.01  # speed floor in creepage denominators (m/s)
 FLANGE_SLIDE = 0.01  # slide speed at which the flange friction is fully developed (m/s)
 
 
-class WheelsetForces(NamedTuple):
-    """Everything the contact model gives for one wheelset at one state."""
+@dataclass
+class WheelsetForces:
+    """Everything the contact model gives for one wheelset at one state (a dataclass, not a
+    NamedTuple: the compiled model builds eight per sub-step on the coach, and a NamedTuple's
+    constructor is interpreted)."""
 
     gx_l: float  # longitudinal creepage, left (-)
     gx_r: float  # longitudinal creepage, right (-)
@@ -67,7 +70,8 @@ class WheelsetForces(NamedTuple):
     flange_y_r: float  # right (N)
 
 
-class _Constants(NamedTuple):
+@dataclass
+class _Constants:
     """Per-parameter-set constants of the contact model, computed once."""
 
     r0: float
