@@ -11,7 +11,7 @@ from rail_abs_sim.model.adhesion import CONDITIONS
 from rail_abs_sim.model.params import preset
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
-from rail_abs_sim.model.vehicle import suspension_reference
+from rail_abs_sim.model.vehicle import suspension_references
 from rail_abs_sim.model.wheelset import lateral_force, nadal_limit, wheelset_forces
 
 from .conftest import SCENARIOS
@@ -94,7 +94,7 @@ def test_y_over_q_in_quasi_static_curving_matches_the_hand_calculation():
     assert truth.flange_force_right[0] > 1000.0 and truth.flange_force_left[0] == 0.0
     assert abs(truth.y_dot[0]) < 1e-4 and abs(truth.psi_dot[0]) < 1e-3  # quasi-static
     u = p.g * cant - truth.v**2 * kappa
-    y_ref, _ = suspension_reference(kappa, p.bogie_wheelbase / 2)
+    y_ref, _ = suspension_references(p, kappa, truth.y, truth.psi)[0]
     suspension = -p.k_y * (truth.y[0] - y_ref)
     q_l, q_r = truth.wheel_load_left[0], truth.wheel_load_right[0]
     net_y = truth.y_q_left[0] * q_l - truth.y_q_right[0] * q_r

@@ -14,6 +14,8 @@ frames 3 700 kg at 0.60 m, wheelsets 1 600 kg at 0.46 m, wheelbase 2.56 m.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from rail_abs_sim.model.errors import ParameterError
@@ -26,6 +28,7 @@ from rail_abs_sim.model.vehicle import (
     axle_positions,
     load_transfer_matrix,
 )
+from rail_abs_sim.model.wheelset import longitudinal_force
 
 from .conftest import SCENARIOS, make_scenario
 
@@ -118,7 +121,8 @@ def test_the_coach_plant_loads_follow_the_structure_while_braking():
 def test_the_load_transfer_is_that_of_the_same_instants_forces_through_adhesion_switches():
     """Issue 15: the load transfer lagged one sub-step, 12 kN spikes in the normal load where
     the adhesion switches (gradient_curve: wet to low at t = 2 s, back at 5 s). Each axle's load
-    is now its static share plus axle_load_changes of the creep forces of the same instant."""
+    is now its static share plus axle_load_changes of the longitudinal forces of the same
+    instant (wheelset.longitudinal_force: the creep forces and, in the curve, kappa M_z)."""
     scenario = load_scenario(SCENARIOS / "gradient_curve.yaml")
     plant = Plant.from_scenario(scenario)
     p = plant.params
@@ -127,9 +131,10 @@ def test_the_load_transfer_is_that_of_the_same_instants_forces_through_adhesion_
         demand = scenario.demand_at(plant.t, plant.s)[2]
         plant.advance((demand,) * p.n_axles)
         forces = plant.forces
-        expected = axle_load_changes(p, [f.FX_l + f.FX_r for f in forces])
-        for f, change in zip(forces, expected, strict=True):
-            worst = max(worst, abs(f.n_l + f.n_r - (p.axle_load + change)))
+        kappa = plant.truth().curvature
+        fx = [longitudinal_force(f, kappa, p.a, math.cos(p.delta0)) for f in forces]
+        for f, change in zip(forces, axle_load_changes(p, fx), strict=True):
+            worst = max(worst, abs(f.load_l + f.load_r - (p.axle_load + change)))
     assert worst < 0.002 * p.axle_load, f"{worst:.0f} N"
 
 

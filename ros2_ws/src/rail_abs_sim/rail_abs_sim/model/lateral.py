@@ -8,7 +8,7 @@ Force-based form (used in simulation), track frame, y left, psi from the track t
 F_rail is every rail force across the track: creep, the tread normal forces' lateral parts
 sin(delta0) (N_r - N_l), and the flanges (wheelset.lateral_force). The body share's unbalanced
 lateral force (m_axle - m) is passed through the suspension quasi-statically. The suspension
-holds the wheelset to its bogie (y_ref, psi_ref: the bogie's chord, vehicle.suspension_reference),
+holds the wheelset to its bogie frame (y_ref, psi_ref: vehicle.suspension_references),
 or to the track centreline for free wheelsets.
 
 Linear form: the same equations with unsaturated Kalker forces scaled by the law's small-creep

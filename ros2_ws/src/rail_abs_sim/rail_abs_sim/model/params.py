@@ -51,6 +51,10 @@ class VehicleParams:
     m_bogie: float = 0.0  # bogie frame mass, wheelsets excluded (kg)
     h_bogie: float = 0.0  # bogie frame centre of gravity over the rail (m)
     h_pivot: float = 0.0  # height over the rail of the body-bogie longitudinal link (m)
+    # secondary suspension of each bogie frame to the body, which follows the track (vehicle.py,
+    # eq (V8)); inf holds the frame on the track's tangent at its pivot
+    secondary_k_y: float = INF  # lateral stiffness per bogie (N/m)
+    secondary_k_psi: float = INF  # yaw stiffness per bogie (N m/rad)
     # masses and inertias
     m_wheelset: float = 1250.0  # wheelset mass m (kg), Table 1
     m_carried: float = 0.0  # free wheelsets: vehicle mass each carries besides its own (kg)
@@ -205,6 +209,8 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "m_bogie": (0.0, 1e5, True),
     "h_bogie": (0.0, 10.0, True),
     "h_pivot": (0.0, 10.0, True),
+    "secondary_k_y": (0.0, INF, True),
+    "secondary_k_psi": (0.0, INF, True),
     "m_wheelset": (0.0, 1e5, False),
     "m_carried": (0.0, 1e6, True),
     "I_x": (0.0, 1e5, False),
@@ -272,6 +278,8 @@ _LRV: dict[str, Any] = {
     "m_bogie": 2600.0,  # frame, motors, brakes; wheelsets excluded (kg), assumption
     "h_bogie": 0.5,  # (m), assumption
     "h_pivot": 0.45,  # traction link height (m), assumption
+    "secondary_k_y": 3.0e5,  # (N/m), assumption
+    "secondary_k_psi": 5.0e5,  # (N m/rad), assumption
     "m_wheelset": 1200.0,  # (kg), assumption
     "I_x": 600.0,
     "I_z": 600.0,
@@ -312,6 +320,8 @@ _COACH: dict[str, Any] = {
     "h_body": 1.75,  # (m), assumption (floor at 1.06 m, ibid.)
     "h_bogie": 0.60,  # (m), assumption
     "h_pivot": 0.55,  # traction link height (m), assumption
+    "secondary_k_y": 3.0e5,  # lateral, per bogie (N/m), assumption
+    "secondary_k_psi": 1.0e6,  # yaw, per bogie (N m/rad), assumption; yaw dampers not modelled
     "I_x": 900.0,  # (kg m^2), assumption
     "I_z": 900.0,  # (kg m^2), assumption
     "I_y": 180.0,  # wheelset with four discs (kg m^2), assumption

@@ -51,6 +51,7 @@ from rail_abs_sim.model.vehicle import (
     bogie_offsets,
     load_transfer_matrix,
     suspension_reference,
+    suspension_references,
 )
 from rail_abs_sim.model.wheelset import (
     FLANGE_SLIDE,
@@ -98,7 +99,8 @@ def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray
     cond = ctx.adhesion.at(s, t)
     n = p.n_axles
     cos_d, sin_d = math.cos(p.delta0), math.sin(p.delta0)
-    refs = [suspension_reference(kappa, x_i) for x_i in bogie_offsets(p)]
+    states = [x[2 + N_STATE * i : 2 + N_STATE * (i + 1)].tolist() for i in range(n)]
+    refs = suspension_references(p, kappa, [z[I_Y] for z in states], [z[I_PSI] for z in states])
     dx = np.zeros_like(x, dtype=float)
     dx[0] = V
     V_dot, axle_fx = 0.0, [0.0] * n
@@ -378,7 +380,7 @@ class Plant:
         self._geom = self.track.at(self.s)
         kappa, cant, theta = self._geom[0], self._geom[1], self._geom[2]
         self._cond = self.adhesion.at(self.s, self.t)
-        self._refs = [suspension_reference(kappa, x) for x in self._offsets]
+        self._refs = suspension_references(p, kappa, self.y, self.psi)
         if self.n_axles == 1:
             self._forces = self._forces_with(_NO_TRANSFER, kappa, cant)
         else:  # the load transfer of these very forces: one fixed-point pass from the last ones

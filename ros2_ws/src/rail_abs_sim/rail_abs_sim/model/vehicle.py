@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from rail_abs_sim.model.params import VehicleParams
+from rail_abs_sim.model.params import INF, VehicleParams
 
 
 def spread(n: int, length: float) -> list[float]:
@@ -46,12 +46,57 @@ def bogie_offsets(p: VehicleParams) -> list[float]:
     return spread(p.axles_per_bogie, p.bogie_wheelbase) * p.n_bogies
 
 
-def suspension_reference(kappa: float, offset: float) -> tuple[float, float]:
+def suspension_reference(
+    kappa: float, offset: float, frame_y: float = 0.0, frame_psi: float = 0.0
+) -> tuple[float, float]:
     """(y_ref, psi_ref): where a bogie holds an axle `offset` ahead of its pivot, relative to the
-    track at that axle (m, rad), eq (V7). The bogie follows the track at its pivot, along the
-    tangent there: the axle's track has turned by kappa x and bent away by kappa x^2 / 2, so the
-    bogie holds the leading axle at an angle of attack toward the outer rail."""
-    return -0.5 * kappa * offset * offset, -kappa * offset
+    track at that axle (m, rad), eq (V7). The bogie frame sits at frame_y, frame_psi from the
+    track at its pivot; along its axis the axle's track has turned by kappa x and bent away by
+    kappa x^2 / 2, so a frame on the tangent holds the leading axle at an angle of attack toward
+    the outer rail."""
+    return frame_y + frame_psi * offset - 0.5 * kappa * offset * offset, frame_psi - kappa * offset
+
+
+def bogie_frames(
+    p: VehicleParams, kappa: float, ys: Sequence[float], psis: Sequence[float]
+) -> list[tuple[float, float]]:
+    """Each bogie frame's (y, psi) from the track at its pivot (m, rad), eq (V8): massless, where
+    its wheelsets' primary springs balance the secondary springs to the body, which follows the
+    track. With the axles symmetric about the pivot (sum x = 0):
+      y_b   = k_y sum e_i / (k k_y + k_s),             e_i = y_i + kappa x_i^2 / 2
+      psi_b = (k_psi sum (psi_i + kappa x_i) + k_y sum x_i e_i) / (k k_psi + k_y sum x^2 + k_s_psi)
+    Infinite secondary stiffnesses hold the frame on the tangent. None for free wheelsets."""
+    if p.n_bogies == 0:
+        return []
+    k, offsets = p.axles_per_bogie, spread(p.axles_per_bogie, p.bogie_wheelbase)
+    lateral = k * p.k_y + p.secondary_k_y
+    yaw = k * p.k_psi + p.k_y * sum(x * x for x in offsets) + p.secondary_k_psi
+    frames: list[tuple[float, float]] = []
+    for j in range(p.n_bogies):
+        sum_e = sum_xe = sum_psi = 0.0
+        for x, i in zip(offsets, range(j * k, (j + 1) * k), strict=True):
+            e = ys[i] + 0.5 * kappa * x * x
+            sum_e += e
+            sum_xe += x * e
+            sum_psi += psis[i] + kappa * x
+        y_b = p.k_y * sum_e / lateral if lateral < INF else 0.0
+        psi_b = (p.k_psi * sum_psi + p.k_y * sum_xe) / yaw if yaw < INF else 0.0
+        frames.append((y_b, psi_b))
+    return frames
+
+
+def suspension_references(
+    p: VehicleParams, kappa: float, ys: Sequence[float], psis: Sequence[float]
+) -> list[tuple[float, float]]:
+    """(y_ref, psi_ref) of every axle: its bogie frame's hold (eqs (V7), (V8)), or the track
+    centreline for free wheelsets."""
+    if p.n_bogies == 0:
+        return [(0.0, 0.0)] * p.n_axles
+    offsets = spread(p.axles_per_bogie, p.bogie_wheelbase)
+    refs: list[tuple[float, float]] = []
+    for y_b, psi_b in bogie_frames(p, kappa, ys, psis):
+        refs.extend(suspension_reference(kappa, x, y_b, psi_b) for x in offsets)
+    return refs
 
 
 def shared_pitch(moment: float, positions: Sequence[float]) -> list[float]:
