@@ -1,11 +1,12 @@
 # The coach (preset coach: a UIC-Z1-type passenger coach, four axles on two bogies) braking
-# through a 250 m left-hand curve from 80 km/h on wet rail, with the rule-based WSP on every
-# axle. The curve is tight enough for flange contact: the pure-rolling line lies
-# r0 a / (lambda R) = 13.8 mm out, beyond the 7.5 mm flange clearance, and each bogie holds its
-# leading axle at an angle of attack toward the outer rail. The cant (100 mm) leaves 1.25 m/s^2
-# uncompensated at 80 km/h. Values besides the preset's are illustrative assumptions.
+# through a 250 m left-hand curve from 80 km/h on wet rail with a 150 m stretch of low adhesion,
+# with the rule-based WSP on every axle. The curve is tight enough for flange contact: the
+# pure-rolling line lies r0 a / (lambda R) = 13.8 mm out, beyond the 7.5 mm flange clearance,
+# and each bogie holds its leading axle at an angle of attack toward the outer rail. The cant
+# (100 mm) leaves 1.25 m/s^2 uncompensated at 80 km/h. Values besides the preset's are
+# illustrative assumptions.
 name: coach_curve
-description: UIC-Z1-type coach, emergency stop from 80 km/h in a 250 m curve, in flange contact
+description: UIC-Z1-type coach, emergency stop from 80 km/h in a 250 m curve in flange contact, a low stretch
 vehicle:
   preset: coach
 track:
@@ -15,6 +16,7 @@ track:
     - {kind: curve, length: 1500.0, radius: 250.0, direction: left, cant_mm: 100.0}
 adhesion:
   condition: wet
+  along_track: [{from: 150.0, to: 300.0, condition: low}]
 initial:
   speed: 22.2222      # 80 km/h
   lateral: centred

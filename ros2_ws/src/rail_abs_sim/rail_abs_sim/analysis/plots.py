@@ -95,7 +95,7 @@ def _plot_speed_slip(
     bottom.set_ylim(-0.05, 1.05)
     for axes in (top, bottom):
         axes.grid(True, alpha=0.3)
-        axes.legend(fontsize="x-small", loc="upper right", ncol=2)
+        axes.legend(fontsize="x-small", loc="best", ncol=2)  # where it hides the fewest lines
     top.set_title("Train speed, wheel speed and slip per axle")
     return _save(figure, path)
 

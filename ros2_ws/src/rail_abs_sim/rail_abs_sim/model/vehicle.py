@@ -1,5 +1,6 @@
-"""The vehicle's structure: where its axles are, and how braking moves load between them
-(docs/model.md section 5.2, eqs (V1)-(V6)).
+"""The vehicle's structure: where its axles are, how braking moves load between them
+(docs/model.md section 5.2, eqs (V1)-(V6)), and where the bogie frames hold their wheelsets in a
+curve (section 5.3, eqs (V7)-(V8)).
 
 Two structures, chosen by VehicleParams.n_bogies:
 - 0, free wheelsets (the paper's one, and any row of them): each carries m_carried, and the whole

@@ -136,7 +136,7 @@ def wheelset_forces(
 ) -> WheelsetForces:
     """Creepages, wheel loads, flange and saturated creep forces of one wheelset (eqs 1-19).
 
-    y_ref: where the suspension holds the wheelset laterally (its bogie's chord, m)."""
+    y_ref: where the suspension holds the wheelset laterally (its bogie frame, eq (V7), m)."""
     c = _constants(p)
     a = c.a
     v_ref = V if V > V_MIN else V_MIN
