@@ -6,6 +6,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from analysis_runs import BagFactory
 from mcap.reader import make_reader
@@ -190,3 +191,70 @@ def test_killed_recorder_no_metadata_and_cut_mcap(
         report_main([str(bag), "--partial", "--quiet", "--no-plots", "--out", str(tmp_path / "o")])
         == 0
     )
+
+
+ISSUE_15_TRUTH_FIELDS = (
+    "wheel_load_left",
+    "wheel_load_right",
+    "flange_force_left",
+    "flange_force_right",
+    "y_q_left",
+    "y_q_right",
+    "nadal_limit",
+)
+
+
+def _field_name(line: str) -> str | None:
+    """The field a .msg line declares ("float64[] y  # ..." -> "y"), None for other lines."""
+    words = line.split("#", 1)[0].split()
+    return words[1] if len(words) >= 2 else None
+
+
+@pytest.mark.parametrize("cut", [False, True])
+def test_reads_a_bag_recorded_before_the_flange_fields(tmp_path: Path, cut: bool) -> None:
+    """A bag whose TruthState schema predates issue 15 (no wheel loads, flange forces, Y/Q or
+    Nadal limit), whole or cut before its summary: the reader decodes it with its embedded
+    schema (the scan of a cut file registered the project's types first, and refused the older
+    definition), and the analysis reports the new metrics as missing, with the reason."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: PLC0415
+
+    from rail_abs_sim.analysis.metrics import compute_metrics  # noqa: PLC0415
+
+    msgtype = "rail_abs_msgs/msg/TruthState"
+    old = "\n".join(
+        line
+        for line in message_definition(msgtype).splitlines()
+        if _field_name(line) not in ISSUE_15_TRUTH_FIELDS
+    )
+    assert "nadal_limit" not in old and "y_q_left" not in old
+    store = get_typestore(Stores.EMPTY)
+    store.register({k: v for k, v in typestore().fielddefs.items() if k != msgtype})
+    store.register(get_types_from_msg(old, msgtype))
+    types = store.types
+    fields = [name for name, _ in store.fielddefs[msgtype][1]]
+    path = tmp_path / "old_0.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream, use_chunking=not cut)
+        writer.start(profile="ros2", library="rail-abs before issue 15")
+        schema = writer.register_schema(msgtype, "ros2msg", old.encode())
+        channel = writer.register_channel("/rail/truth/state", "cdr", schema, {})
+        for k in range(20):
+            values = {name: np.full(1, 1.0 + 0.1 * k) for name in fields}
+            stamp = types["builtin_interfaces/msg/Time"](sec=0, nanosec=10_000_000 * k)
+            values.update(
+                header=types["std_msgs/msg/Header"](stamp=stamp, frame_id="track"),
+                step=k, s=float(k), v=20.0 - k, acceleration=-1.0, curvature=0.0, cant=0.0,
+                gradient=0.0, bogie=np.zeros(1, dtype=np.uint8),
+            )  # fmt: skip
+            raw = store.serialize_cdr(types[msgtype](**values), msgtype)
+            writer.add_message(channel, log_time=k, data=bytes(raw), publish_time=k)
+        if not cut:  # a cut file has no summary: the reader scans it with its embedded schemas
+            writer.finish()
+    bag = read_bag(path, partial=cut)
+    truth = bag["/rail/truth/state"]
+    assert "y_q_left" not in truth.fields
+    assert list(truth["v"]) == pytest.approx([20.0 - k for k in range(20)])
+    report = compute_metrics(bag)
+    for name in ("max_y_q", "nadal_margin", "flange_contact_time"):
+        metric = report[name]
+        assert metric.value is None and "older bag" in metric.reason, (name, metric)

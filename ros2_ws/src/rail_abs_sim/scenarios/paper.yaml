@@ -1,7 +1,8 @@
 # The paper's run (Turabimana et al. 2020, Figure 6): braking from 80 km/h in a 300 m curve with
 # the bang-bang ABS on the resultant creepage. The wheelset alone is simulated (Table 1: axle load
 # 12262.5 N = 1250 kg x g). Adhesion, brake pressure and cant are not in the paper: the choices
-# here are documented in docs/model.md (sections 4, 7 and 11, V7).
+# here are documented in docs/model.md (sections 4, 7 and 11, V7). Flange contact is off: the
+# paper models none, and the paper preset keeps flange_contact false (docs/model.md section 5.3).
 name: paper
 description: Bang-bang ABS, 80 km/h to rest in the paper's 300 m right-hand curve
 vehicle:

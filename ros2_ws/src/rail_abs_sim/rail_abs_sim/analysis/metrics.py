@@ -391,7 +391,9 @@ def adhesion_metrics(c: _Context) -> list[Metric]:
         mask = speed_mask(c)
         if not mask.any():
             raise MissingInputError(f"no sample in the window with V > {c.params.v_min} m/s")
-        normal = _wheel_sum(truth, "normal_force")[mask]
+        # the wheels' whole loads: in flange contact the tread carries only part of them
+        load = "wheel_load" if "wheel_load_left" in truth.fields else "normal_force"
+        normal = _wheel_sum(truth, load)[mask]
         available = _wheel_sum_product(truth, "mu_available", "normal_force")[mask]
         creep = np.abs(_wheel_sum(truth, "force_x"))[mask]
         weights = sample_durations(c.truth_time())[mask]
@@ -548,7 +550,10 @@ def lateral_metrics(c: _Context) -> list[Metric]:
         return float(np.max(moving_y_q(), initial=0.0))
 
     def nadal_margin() -> float:
-        limit = float(np.max(c.topic(TRUTH)["nadal_limit"], initial=0.0))
+        truth = c.topic(TRUTH)
+        if "nadal_limit" not in truth.fields:
+            raise MissingInputError("the bag's TruthState has no nadal_limit (an older bag)")
+        limit = float(np.max(truth["nadal_limit"], initial=0.0))
         if limit <= 0.0:
             raise MissingInputError("the vehicle has no flange contact (nadal_limit 0)")
         return limit - max_y_q()

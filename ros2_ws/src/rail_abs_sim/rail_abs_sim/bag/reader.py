@@ -267,11 +267,15 @@ def _take_record(
 
 
 def _store_from_schemas(schemas: Mapping[int, Any]) -> Typestore:
-    store = get_typestore(Stores.EMPTY)
-    store.register(dict(project_typestore().fielddefs))
+    """The bag's embedded types, and the project's for the types the bag does not define: a bag
+    recorded with an older definition reads with its own."""
+    embedded: dict[str, Any] = {}
     for schema in schemas.values():
         if schema.encoding == "ros2msg":
-            store.register(get_types_from_msg(schema.data.decode("utf-8"), schema.name))
+            embedded.update(get_types_from_msg(schema.data.decode("utf-8"), schema.name))
+    store = get_typestore(Stores.EMPTY)
+    store.register({k: v for k, v in project_typestore().fielddefs.items() if k not in embedded})
+    store.register(embedded)
     return store
 
 
