@@ -22,6 +22,7 @@ COMPILED = [
     "normal",
     "plant",
     "sensors",
+    "toothed",
     "track",
     "vehicle",
     "wheelset",

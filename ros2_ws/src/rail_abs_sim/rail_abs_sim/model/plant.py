@@ -287,6 +287,7 @@ class Plant:
         self.V_dot = 0.0
         self.stopped = scenario.v0 == 0.0
         self.stop_time = 0.0 if self.stopped else math.nan  # when the vehicle came to rest (s)
+        self.stop_fraction = 0.0  # where in its sub-step the vehicle came to rest (-)
         n = self.n_axles
         self.y, self.yd, self.psi, self.psid = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
         self.pressure = [0.0] * n
@@ -300,7 +301,9 @@ class Plant:
         omega0 = [self.V / params.r0 * ratio for ratio in self._init_lateral()]
         self.omega_l, self.omega_r = list(omega0), list(omega0)
         self._dead = DeadTime(params.dead_time, self.dt, (0.0,) * n)
-        self._sensors = SensorModel(scenario.sensors, n)
+        self._sensors = SensorModel(scenario.sensors, n, self.dt, self.axle_omega())
+        self._wheels = self._sensors.wheels  # toothed wheels, which need the axles' angles
+        self.angle = [0.0] * n  # each axle's angle turned since the start (rad)
         self._ahead = False  # the coming period is integrated, its valve command still owed
         self._truth: TruthSample | None = None  # truth() of the present step, once built
         self._evaluate()
@@ -370,7 +373,7 @@ class Plant:
 
     def _take_sample(self) -> AxleSpeedSample:
         specific_force = self.V_dot + self.params.g * math.sin(self._geom[2])
-        return self._sensors.sample(self.axle_omega(), self.V, specific_force)
+        return self._sensors.sample(self.axle_omega(), self.V, specific_force, self.t)
 
     # -------------------------------------------------------------- evaluation
 
@@ -537,14 +540,17 @@ class Plant:
         dV = h * rhs_v / lhs_v
         V_new = V + dV
         self._lateral_substep(h, v_ref)
+        spins = self.axle_omega() if self._wheels is not None else []
         if V_new <= 0.0:
             self._stop(h, V, V_new)
+            self._turn(spins, h * self.stop_fraction)
             return
         for i, plan in enumerate(spin_plan):
             self._apply_spin(i, plan, dV)
         self.s += 0.5 * h * (V + V_new)
         self.V = V_new
         self.t += h
+        self._turn(spins, h)
         self._evaluate()
         if V_new < V_MIN:
             # Below V_MIN the creepages are regularised (v_ref = V_MIN) and the creep forces
@@ -616,9 +622,21 @@ class Plant:
         normal = f.flange_l + f.flange_r
         return normal * p.flange_mu * cos_g * cos_g / FLANGE_SLIDE + p.flange_damping * sin_g
 
+    def _turn(self, spins_before: list[float], h: float) -> None:
+        """The axles' angles over the last h of turning (trapezoidal), and the toothed wheels'
+        edges in it; the sub-step ended at self.t."""
+        if self._wheels is None:
+            return
+        before = list(self.angle)
+        for i, (w0, w1) in enumerate(zip(spins_before, self.axle_omega(), strict=True)):
+            self.angle[i] += 0.5 * h * (w0 + w1)
+        t1 = self.stop_time if self.stopped else self.t
+        self._wheels.rotate(t1 - h, t1, before, self.angle)
+
     def _stop(self, h: float, V: float, V_new: float) -> None:
         """The vehicle comes to rest inside this sub-step; the wheels stop with it."""
         fraction = V / (V - V_new) if V_new < V else 0.0
+        self.stop_fraction = fraction
         self.s += 0.5 * V * fraction * h
         self.V = 0.0
         self.t += h

@@ -25,6 +25,9 @@ Schema (SI units; km/h only in comments):
     controller: {name: bang_bang, params: {threshold: 0.18}}  # or null / {name: none}: ABS off
     control: {dt: 0.001, max_substep: 0.001}   # control period and largest integration step (s)
     sensors: {noise_std: 0.0, quantisation: 0.0, dropout_probability: 0.0, seed: 0}
+      # more: ground_speed, accelerometer (true/false) and their noise_std, accelerometer_bias
+      # and _drift (m/s^2, m/s^3), teeth (a toothed wheel per axle; 0 none), window (s),
+      # timer_resolution (s), tooth_pitch_error (rad), edge_jitter (s): docs/model.md section 9
     end: {t_max: 60.0, stop_speed: 0.0, distance: null}
 
 Every number is a YAML number: 22.2 or 3.0e5, not the string "22.2". The name is also the run

@@ -274,6 +274,9 @@ def _check_kind(path: str, value: object, default: object) -> None:
         raise ScenarioError(path, value, "a string")
 
 
+_SIGNED_SENSOR_FIELDS = ("accelerometer_bias", "accelerometer_drift")
+
+
 def _sensors(data: Mapping[str, Any]) -> SensorParams:
     specs = dataclasses.fields(SensorParams)
     _only(data, "sensors", [spec.name for spec in specs])
@@ -288,7 +291,8 @@ def _sensors(data: Mapping[str, Any]) -> SensorParams:
             if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**63:
                 raise ScenarioError(path, value, f"an integer in [0, {2**63 - 1}]")
         else:
-            value = _number(data, spec.name, "sensors", 0.0, math.inf)
+            low = -math.inf if spec.name in _SIGNED_SENSOR_FIELDS else 0.0
+            value = _number(data, spec.name, "sensors", low, math.inf)
         values[spec.name] = value
     try:
         return SensorParams(**values)

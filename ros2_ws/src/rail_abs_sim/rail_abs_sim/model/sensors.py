@@ -1,20 +1,26 @@
-"""Emulated onboard sensors (fields named like rail_abs_msgs/AxleSpeed).
+"""Emulated onboard sensors (fields named like rail_abs_msgs/AxleSpeed; docs/model.md section 9).
 
-Axle speed: the mean spin of the axle's wheels, plus optional Gaussian noise, quantisation and
-random dropouts (a dropped sample is flagged invalid and repeats the last good value). Optional
-ground-speed sensor (radar/GNSS) and longitudinal accelerometer; the accelerometer measures the
-specific force along the track, dV/dt + g sin(theta). One seeded numpy Generator makes runs
-deterministic.
+Axle speed, one of two ways:
+- `teeth: 0`: the mean spin of the axle's wheels, plus optional Gaussian noise and quantisation;
+- `teeth: Z`: a toothed (phonic) wheel of Z teeth per axle (toothed.py). The unit time-stamps
+  each tooth edge on a timer and computes the speed from the edges of the measurement window:
+  coarser and later as speed falls, and none (0, flagged invalid) below the no-pulse speed.
+Either way, optional random dropouts (a dropped sample is flagged invalid and repeats the last
+good value). Optional ground-speed sensor (radar/GNSS) and longitudinal accelerometer; the
+accelerometer measures the specific force along the track, dV/dt + g sin(theta), plus a bias
+and a drift. Seeded numpy Generators make runs deterministic.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from rail_abs_sim.model.errors import ParameterError
+from rail_abs_sim.model.toothed import ToothedWheels
 
 
 @dataclass(frozen=True)
@@ -29,6 +35,13 @@ class SensorParams:
     ground_speed_noise_std: float = 0.0  # (m/s)
     accelerometer: bool = False  # a longitudinal accelerometer is fitted
     accelerometer_noise_std: float = 0.0  # (m/s^2)
+    accelerometer_bias: float = 0.0  # constant offset of the accelerometer (m/s^2)
+    accelerometer_drift: float = 0.0  # offset growing with time (m/s^2 per s)
+    teeth: int = 0  # toothed-wheel teeth per axle; 0: the axle speed from the spin (-)
+    window: float = 0.0  # toothed wheel: measurement window; 0: the control period (s)
+    timer_resolution: float = 1.0e-6  # toothed wheel: tick of the edge time stamps (s)
+    tooth_pitch_error: float = 0.0  # toothed wheel: std of each tooth's angular position (rad)
+    edge_jitter: float = 0.0  # toothed wheel: std of each edge's time stamp (s)
 
     def __post_init__(self) -> None:
         for name in (
@@ -44,6 +57,24 @@ class SensorParams:
             raise ParameterError(
                 "sensors.dropout_probability", self.dropout_probability, "0 <= p < 1"
             )
+        for name in ("accelerometer_bias", "accelerometer_drift"):
+            if not math.isfinite(getattr(self, name)):
+                raise ParameterError(f"sensors.{name}", getattr(self, name), "a finite number")
+        self._check_toothed_wheel()
+
+    def _check_toothed_wheel(self) -> None:
+        if isinstance(self.teeth, bool) or not isinstance(self.teeth, int):
+            raise ParameterError("sensors.teeth", self.teeth, "an integer in [0, 1000]")
+        if not 0 <= self.teeth <= 1000:
+            raise ParameterError("sensors.teeth", self.teeth, "an integer in [0, 1000]")
+        for name in ("window", "timer_resolution", "tooth_pitch_error", "edge_jitter"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ParameterError(f"sensors.{name}", value, "a finite number >= 0")
+        if self.teeth and self.tooth_pitch_error >= 0.25 * 2.0 * math.pi / self.teeth:
+            limit = 0.25 * 2.0 * math.pi / self.teeth
+            msg = f"< a quarter of the tooth pitch, {limit:.6g} rad for {self.teeth} teeth"
+            raise ParameterError("sensors.tooth_pitch_error", self.tooth_pitch_error, msg)
 
 
 @dataclass(frozen=True)
@@ -59,25 +90,43 @@ class AxleSpeedSample:
 
 
 class SensorModel:
-    """Stateful sampler (keeps the last good value per axle and the RNG)."""
+    """Stateful sampler (keeps the last good value per axle, the RNG and the toothed wheels)."""
 
-    def __init__(self, params: SensorParams, n_axles: int) -> None:
+    def __init__(
+        self,
+        params: SensorParams,
+        n_axles: int,
+        period: float = 0.0,
+        omega0: Sequence[float] = (),
+    ) -> None:
+        """period: the control period (s), the toothed wheel's default window; omega0: the
+        axles' spin at the start (rad/s), over which a toothed wheel has been turning."""
         self.params = params
         self._rng = np.random.default_rng(params.seed)
         self._last = [0.0] * n_axles
+        self.wheels: ToothedWheels | None = None
+        if params.teeth:
+            window = params.window or period
+            spins = list(omega0) or [0.0] * n_axles
+            self.wheels = ToothedWheels(params, window, spins)
         self.ideal = (
             params.noise_std == 0.0
             and params.quantisation == 0.0
             and params.dropout_probability == 0.0
+            and self.wheels is None
         )
 
-    def sample(self, omega_axle: list[float], V: float, specific_force: float) -> AxleSpeedSample:
-        """Measure the axle speeds, speed over ground and specific force."""
+    def sample(
+        self, omega_axle: list[float], V: float, specific_force: float, t: float = 0.0
+    ) -> AxleSpeedSample:
+        """Measure the axle speeds, speed over ground and specific force at time t (s)."""
         p = self.params
         if self.ideal:
             speeds, valid = tuple(omega_axle), (True,) * len(omega_axle)
+        elif self.wheels is not None:
+            speeds, valid = self._dropouts(*self.wheels.measure(t))
         else:
-            speeds, valid = self._noisy(omega_axle)
+            speeds, valid = self._dropouts(*self._noisy(omega_axle))
         ground = V + (
             self._rng.normal(0.0, p.ground_speed_noise_std) if p.ground_speed_noise_std > 0 else 0.0
         )
@@ -86,6 +135,7 @@ class SensorModel:
             if p.accelerometer_noise_std > 0
             else 0.0
         )
+        accel += p.accelerometer_bias + p.accelerometer_drift * t
         return AxleSpeedSample(
             axle_speed=speeds,
             valid=valid,
@@ -95,21 +145,28 @@ class SensorModel:
             acceleration=accel if p.accelerometer else 0.0,
         )
 
-    def _noisy(self, omega_axle: list[float]) -> tuple[tuple[float, ...], tuple[bool, ...]]:
+    def _noisy(self, omega_axle: list[float]) -> tuple[list[float], list[bool]]:
         p = self.params
         n = len(omega_axle)
         noise = self._rng.normal(0.0, p.noise_std, n) if p.noise_std > 0 else np.zeros(n)
-        drops = self._rng.random(n) < p.dropout_probability
-        speeds, valid = [], []
+        speeds = []
         for i, omega in enumerate(omega_axle):
-            if drops[i]:
-                speeds.append(self._last[i])
-                valid.append(False)
-                continue
             value = omega + float(noise[i])
             if p.quantisation > 0:
                 value = round(value / p.quantisation) * p.quantisation
-            self._last[i] = value
             speeds.append(value)
-            valid.append(True)
+        return speeds, [True] * n
+
+    def _dropouts(
+        self, speeds: list[float], valid: list[bool]
+    ) -> tuple[tuple[float, ...], tuple[bool, ...]]:
+        """Random dropouts: a dropped axle repeats its last good value, flagged invalid."""
+        p = self.params
+        n = len(speeds)
+        drops = self._rng.random(n) < p.dropout_probability
+        for i in range(n):
+            if drops[i]:
+                speeds[i], valid[i] = self._last[i], False
+            elif valid[i]:
+                self._last[i] = speeds[i]
         return tuple(speeds), tuple(valid)
