@@ -193,7 +193,8 @@ def test_killed_recorder_no_metadata_and_cut_mcap(
     )
 
 
-ISSUE_15_TRUTH_FIELDS = (
+NEWER_TRUTH_FIELDS = (  # issue 15's, and issue 16's sensor_fault
+    "sensor_fault",
     "wheel_load_left",
     "wheel_load_right",
     "flange_force_left",
@@ -224,7 +225,7 @@ def test_reads_a_bag_recorded_before_the_flange_fields(tmp_path: Path, cut: bool
     old = "\n".join(
         line
         for line in message_definition(msgtype).splitlines()
-        if _field_name(line) not in ISSUE_15_TRUTH_FIELDS
+        if _field_name(line) not in NEWER_TRUTH_FIELDS
     )
     assert "nadal_limit" not in old and "y_q_left" not in old
     store = get_typestore(Stores.EMPTY)

@@ -49,7 +49,7 @@ def _event(k: int) -> Any:
 TRUTH_ARRAYS = [
     name
     for name, (nodetype, _) in typestore().fielddefs["rail_abs_msgs/msg/TruthState"][1]
-    if nodetype == 4 and name != "bogie"
+    if nodetype == 4 and name not in ("bogie", "sensor_fault")
 ]
 
 
@@ -70,6 +70,7 @@ def _message(msgtype: str, k: int) -> Any:
             nadal_limit=0.5 + k,
             **{name: _f(k, i) for i, name in enumerate(TRUTH_ARRAYS)},
             bogie=u8,
+            sensor_fault=u8[::-1].copy(),
         ),
         "rail_abs_msgs/msg/AxleSpeed": lambda: T[msgtype](
             header=_header(k),

@@ -48,3 +48,11 @@ float64[] slip_speed_left         # magnitude of the slip velocity at the left c
 float64[] slip_speed_right        # magnitude of the slip velocity at the right contact (m/s)
 
 uint8[] bogie                     # the bogie each wheelset runs in, 0 the leading; 0 for free wheelsets (-)
+
+# each axle speed sensor's fault, from the scenario (sensors.faults); the sensor does not flag it
+uint8 SENSOR_OK = 0
+uint8 SENSOR_STUCK = 1            # stuck at its last reading
+uint8 SENSOR_ZERO = 2             # reads 0: a cable break
+uint8 SENSOR_INTERMITTENT = 3     # samples lost at random, read 0
+uint8 SENSOR_NOISE = 4            # a burst of noise on the reading
+uint8[] sensor_fault              # per axle (-)

@@ -864,12 +864,41 @@ def run_metrics(c: _Context) -> list[Metric]:
     ]
 
 
+def sensor_metrics(c: _Context) -> list[Metric]:
+    def faults() -> np.ndarray:
+        """Per sample and axle, the sensor fault code (TruthState.sensor_fault)."""
+        truth = c.topic(TRUTH)
+        if "sensor_fault" not in truth.fields:
+            raise MissingInputError("the bag's TruthState has no sensor_fault (an older bag)")
+        return np.asarray(truth["sensor_fault"])
+
+    def fault_time() -> float:
+        codes = faults()
+        faulty = np.any(codes > 0, axis=1) if codes.size else np.zeros(len(codes), bool)
+        return float(np.sum(sample_durations(c.truth_time())[faulty]))
+
+    def fault_events() -> int:
+        codes = faults()
+        return sum(sum(1 for _ in runs(codes[:, axle] > 0)) for axle in range(codes.shape[1]))
+
+    return [
+        _metric("sensor_fault_time", "s", "time with any axle speed sensor faulted", fault_time),
+        _metric(
+            "sensor_fault_events",
+            "count",
+            "onsets of sensor faults (TruthState.sensor_fault > 0), summed over axles",
+            fault_events,
+        ),
+    ]
+
+
 METRIC_GROUPS: tuple[Callable[[_Context], list[Metric]], ...] = (
     stopping_metrics,
     adhesion_metrics,
     slip_metrics,
     lock_metrics,
     lateral_metrics,
+    sensor_metrics,
     brake_metrics,
     supervision_metrics,
     control_metrics,

@@ -191,6 +191,7 @@ def _truth(step: _Step) -> Any:
         slip_speed_left=slip * v,
         slip_speed_right=slip * v,
         bogie=np.zeros(run.n_axles, dtype=np.uint8),
+        sensor_fault=np.zeros(run.n_axles, dtype=np.uint8),
     )
 
 

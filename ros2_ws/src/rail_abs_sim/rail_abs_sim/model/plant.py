@@ -198,6 +198,7 @@ class TruthSample:
     slip_speed_left: tuple[float, ...]
     slip_speed_right: tuple[float, ...]
     bogie: tuple[int, ...]  # the bogie each wheelset runs in, 0 the leading (-)
+    sensor_fault: tuple[int, ...]  # each axle speed sensor's fault, TruthState.SENSOR_* (-)
 
 
 @dataclass(frozen=True)
@@ -373,7 +374,7 @@ class Plant:
 
     def _take_sample(self) -> AxleSpeedSample:
         specific_force = self.V_dot + self.params.g * math.sin(self._geom[2])
-        return self._sensors.sample(self.axle_omega(), self.V, specific_force, self.t)
+        return self._sensors.sample(self.axle_omega(), self.V, specific_force, self.t, self.s)
 
     # -------------------------------------------------------------- evaluation
 
@@ -723,7 +724,14 @@ class Plant:
             slip_speed_left=col("w_l"),
             slip_speed_right=col("w_r"),
             bogie=self._bogie,
+            sensor_fault=self._sensor_faults(),
         )
+
+    def _sensor_faults(self) -> tuple[int, ...]:
+        """The faults of the sample at t_k (sampling it, for sensors sampled on demand)."""
+        if self._sensors.params.faults:
+            _ = self.sensor_sample
+        return self._sensors.fault_codes
 
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this

@@ -198,7 +198,7 @@ def scenario_document(scenario: Scenario) -> dict[str, Any]:
         if scenario.controller is None
         else {"name": scenario.controller, "params": scenario.controller_params},
         "control": {"dt": scenario.dt, "max_substep": scenario.max_substep},
-        "sensors": dataclasses.asdict(scenario.sensors),
+        "sensors": _sensors_document(scenario),
         "end": dataclasses.asdict(scenario.end),
     }
     return _plain(document)
@@ -292,3 +292,16 @@ def write_scenario(scenario: Scenario, path: str | Path) -> Path:
     path = Path(path)
     path.write_bytes(data)
     return path
+
+
+def _sensors_document(scenario: Scenario) -> dict[str, Any]:
+    """The sensors section, its faults in the scenario file's form."""
+    sensors = {k: v for k, v in dataclasses.asdict(scenario.sensors).items() if k != "faults"}
+    faults = []
+    for fault in scenario.sensors.faults:
+        entry: dict[str, Any] = {"axle": fault.axle, "kind": fault.kind, fault.trigger: fault.start}
+        if math.isfinite(fault.end):
+            entry["until"] = fault.end
+        entry.update(probability=fault.probability, std=fault.std)
+        faults.append(entry)
+    return {**sensors, "faults": faults}

@@ -18,7 +18,7 @@ from typing import Any
 from rail_abs_sim.model.adhesion import CONDITIONS, AdhesionCondition, Patch
 from rail_abs_sim.model.errors import ParameterError, ScenarioError
 from rail_abs_sim.model.params import VehicleParams, preset
-from rail_abs_sim.model.sensors import SensorParams
+from rail_abs_sim.model.sensors import FAULT_KINDS, SensorFault, SensorParams
 from rail_abs_sim.model.track import Segment
 
 ABS_OFF_NAMES = (None, "none", "off", "")
@@ -284,6 +284,9 @@ def _sensors(data: Mapping[str, Any]) -> SensorParams:
     for spec in specs:
         if data.get(spec.name) is None:
             continue
+        if spec.name == "faults":
+            values["faults"] = _sensor_faults(data["faults"])
+            continue
         value, path = data[spec.name], f"sensors.{spec.name}"
         if isinstance(spec.default, bool):
             _check_kind(path, value, spec.default)
@@ -298,6 +301,41 @@ def _sensors(data: Mapping[str, Any]) -> SensorParams:
         return SensorParams(**values)
     except ParameterError as err:  # its names are sensors.<field> already
         raise ScenarioError(err.name, err.value, err.allowed) from err
+
+
+FAULT_KEYS = ("axle", "kind", "time", "position", "until", "probability", "std")
+
+
+def _sensor_faults(raw: object) -> tuple[SensorFault, ...]:
+    """sensors.faults: [{axle, kind, time or position, until, probability, std}, ...]."""
+    if not isinstance(raw, list):
+        raise ScenarioError("sensors.faults", raw, "a list of faults")
+    faults = []
+    for i, entry in enumerate(raw):
+        here = f"sensors.faults[{i}]"
+        item = _mapping(entry, here)
+        _only(item, here, FAULT_KEYS)
+        if ("time" in item) == ("position" in item):
+            raise ScenarioError(here, dict(item), "exactly one of time (s) or position (m)")
+        trigger = "time" if "time" in item else "position"
+        axle = item.get("axle")
+        if isinstance(axle, bool) or not isinstance(axle, int) or axle < 0:
+            raise ScenarioError(f"{here}.axle", axle, "an axle index >= 0")
+        kind = item.get("kind")
+        if kind not in FAULT_KINDS:
+            raise ScenarioError(f"{here}.kind", kind, f"one of {list(FAULT_KINDS)}")
+        start = _number(item, trigger, here, 0.0, 1e9)
+        end = _number(item, "until", here, 0.0, math.inf, math.inf)
+        if end <= start:
+            raise ScenarioError(f"{here}.until", end, f"> its {trigger}, {start}")
+        faults.append(
+            SensorFault(
+                axle, kind, trigger, start, end,
+                _number(item, "probability", here, 0.0, 1.0, 0.5),
+                _number(item, "std", here, 0.0, 1e6, 0.0),
+            )
+        )  # fmt: skip
+    return tuple(faults)
 
 
 def _track(data: Mapping[str, Any]) -> tuple[Segment, ...]:
@@ -361,7 +399,7 @@ def scenario_fields(data: object) -> dict[str, Any]:
     """The keyword arguments of Scenario from a parsed scenario document, validated."""
     data = _mapping(data, "<document>")
     _only(data, "", TOP_LEVEL_KEYS)
-    return {
+    fields = {
         "name": _name(data),
         "description": _description(data),
         **_vehicle(_mapping(data.get("vehicle"), "vehicle")),
@@ -374,3 +412,14 @@ def scenario_fields(data: object) -> dict[str, Any]:
         **_driver(_mapping(data.get("driver"), "driver")),
         **_controller(data.get("controller", "none")),
     }
+    _check_fault_axles(fields)
+    return fields
+
+
+def _check_fault_axles(fields: Mapping[str, Any]) -> None:
+    """Every sensor fault names an axle the vehicle has."""
+    n_axles = fields["params"].n_axles
+    for i, fault in enumerate(fields["sensors"].faults):
+        if fault.axle >= n_axles:
+            allowed = f"an axle index in [0, {n_axles - 1}] ({n_axles} axle(s))"
+            raise ScenarioError(f"sensors.faults[{i}].axle", fault.axle, allowed)

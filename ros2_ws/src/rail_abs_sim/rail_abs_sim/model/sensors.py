@@ -22,6 +22,46 @@ import numpy as np
 from rail_abs_sim.model.errors import ParameterError
 from rail_abs_sim.model.toothed import ToothedWheels
 
+FAULT_KINDS = ("stuck", "zero", "intermittent", "noise")  # TruthState.SENSOR_* 1 to 4
+
+
+@dataclass(frozen=True)
+class SensorFault:
+    """One axle speed sensor's fault from `start` to `end` (s, or m with trigger position):
+    stuck at its last reading, zero (a cable break), intermittent (each sample lost, read 0,
+    with `probability`) or noise (a burst of Gaussian noise of `std`). The sensor does not flag
+    any of them: the unit must find them. TruthState.sensor_fault records them."""
+
+    axle: int  # the axle index, 0 the leading (-)
+    kind: str  # stuck | zero | intermittent | noise
+    trigger: str = "time"  # time | position
+    start: float = 0.0  # (s or m)
+    end: float = math.inf  # (s or m)
+    probability: float = 0.5  # intermittent: the chance that a sample is lost (-)
+    std: float = 0.0  # noise: the burst's standard deviation (rad/s)
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise ParameterError("sensors.faults.kind", self.kind, f"one of {FAULT_KINDS}")
+        if self.trigger not in ("time", "position"):
+            raise ParameterError("sensors.faults.trigger", self.trigger, "time or position")
+        if not (math.isfinite(self.start) and self.start >= 0.0 and self.end > self.start):
+            msg = "0 <= start < end (until)"
+            raise ParameterError("sensors.faults.start", (self.start, self.end), msg)
+        if not 0.0 <= self.probability <= 1.0:
+            raise ParameterError("sensors.faults.probability", self.probability, "in [0, 1]")
+        if not (math.isfinite(self.std) and self.std >= 0.0):
+            raise ParameterError("sensors.faults.std", self.std, "a finite number >= 0")
+
+    @property
+    def code(self) -> int:
+        """TruthState.SENSOR_*: 1 stuck, 2 zero, 3 intermittent, 4 noise."""
+        return FAULT_KINDS.index(self.kind) + 1
+
+    def active(self, t: float, s: float) -> bool:
+        at = t if self.trigger == "time" else s
+        return self.start <= at < self.end
+
 
 @dataclass(frozen=True)
 class SensorParams:
@@ -42,6 +82,7 @@ class SensorParams:
     timer_resolution: float = 1.0e-6  # toothed wheel: tick of the edge time stamps (s)
     tooth_pitch_error: float = 0.0  # toothed wheel: std of each tooth's angular position (rad)
     edge_jitter: float = 0.0  # toothed wheel: std of each edge's time stamp (s)
+    faults: tuple[SensorFault, ...] = ()  # axle speed sensor faults
 
     def __post_init__(self) -> None:
         for name in (
@@ -114,12 +155,26 @@ class SensorModel:
             and params.quantisation == 0.0
             and params.dropout_probability == 0.0
             and self.wheels is None
+            and not params.faults
         )
+        for fault in params.faults:
+            if not 0 <= fault.axle < n_axles:
+                allowed = f"an axle index in [0, {n_axles - 1}]"
+                raise ParameterError("sensors.faults.axle", fault.axle, allowed)
+        self._fault_rng = np.random.default_rng([params.seed, 2])  # its own stream
+        self._stuck: dict[int, float] = {}  # the reading a stuck fault holds, per fault
+        self.fault_codes: tuple[int, ...] = (0,) * n_axles  # TruthState.sensor_fault now
 
     def sample(
-        self, omega_axle: list[float], V: float, specific_force: float, t: float = 0.0
+        self,
+        omega_axle: list[float],
+        V: float,
+        specific_force: float,
+        t: float = 0.0,
+        s: float = 0.0,
     ) -> AxleSpeedSample:
-        """Measure the axle speeds, speed over ground and specific force at time t (s)."""
+        """Measure the axle speeds, speed over ground and specific force at time t (s) and
+        position s (m)."""
         p = self.params
         if self.ideal:
             speeds, valid = tuple(omega_axle), (True,) * len(omega_axle)
@@ -127,6 +182,8 @@ class SensorModel:
             speeds, valid = self._dropouts(*self.wheels.measure(t))
         else:
             speeds, valid = self._dropouts(*self._noisy(omega_axle))
+        if p.faults:
+            speeds = self._faulty(list(speeds), t, s)
         ground = V + (
             self._rng.normal(0.0, p.ground_speed_noise_std) if p.ground_speed_noise_std > 0 else 0.0
         )
@@ -170,3 +227,24 @@ class SensorModel:
             elif valid[i]:
                 self._last[i] = speeds[i]
         return tuple(speeds), tuple(valid)
+
+    def _faulty(self, speeds: list[float], t: float, s: float) -> tuple[float, ...]:
+        """The readings with the active faults applied, in the scenario's order."""
+        codes = [0] * len(speeds)
+        for index, fault in enumerate(self.params.faults):
+            if not fault.active(t, s):
+                self._stuck.pop(index, None)
+                continue
+            i = fault.axle
+            codes[i] = fault.code
+            if fault.kind == "stuck":
+                speeds[i] = self._stuck.setdefault(index, speeds[i])
+            elif fault.kind == "zero":
+                speeds[i] = 0.0
+            elif fault.kind == "intermittent":
+                if self._fault_rng.random() < fault.probability:
+                    speeds[i] = 0.0
+            else:
+                speeds[i] += float(self._fault_rng.normal(0.0, fault.std))
+        self.fault_codes = tuple(codes)
+        return tuple(speeds)

@@ -642,6 +642,7 @@ def truth_message(truth: TruthSample, stamp: Any) -> TruthState:
     for name in _TRUTH_ARRAYS:
         setattr(msg, name, array("d", getattr(truth, name)))
     msg.bogie = array("B", truth.bogie)
+    msg.sensor_fault = array("B", truth.sensor_fault)
     return msg
 
 
