@@ -87,3 +87,29 @@ def test_bad_commands_are_refused_or_clamped_counted_and_recorded(tmp_path):
     assert np.all(np.isfinite(brake["pressure_command"]))
     log = (tmp_path / "run" / "logs" / "plant.log").read_text()
     assert log.count("refused command") == 1, "a burst must be logged once"
+
+
+def test_a_sensor_fault_reaches_the_bag_and_the_report(tmp_path):
+    """The paper's run with its axle speed sensor stuck from 3 s: the plant node's AxleSpeed
+    holds the reading, TruthState.sensor_fault records the fault, the report counts it. The
+    bang-bang controller acts on the truth creepage, so the stop is the paper's."""
+    scenario = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
+    scenario["sensors"] = {"faults": [{"axle": 0, "kind": "stuck", "time": 3.0}]}
+    path = tmp_path / "stuck.yaml"
+    path.write_text(yaml.safe_dump(scenario))
+    result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT))
+    assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
+    bag = read_bag(tmp_path / "run" / "bag")
+    truth, sensors = bag["/rail/truth/state"], bag["/rail/sensors/axle_speed"]
+    faulted = truth["header.stamp"] >= 3.0 - 1e-9
+    assert np.all(truth["sensor_fault"][faulted, 0] == 1)
+    assert np.all(truth["sensor_fault"][~faulted, 0] == 0)
+    held = sensors["axle_speed"][sensors["header.stamp"] >= 3.0 - 1e-9, 0]
+    assert held.size > 100 and np.all(held == held[0])
+    report = compute_metrics(bag)
+    assert report.value("sensor_fault_events") == 1
+    assert report.value("sensor_fault_time") == pytest.approx(
+        report.value("run_duration") - 3.0, abs=0.02
+    )
+    library = run_in_process(load_scenario(path), dt=GRAPH_DT, valve=supervised_valve(1))
+    assert report.value("stopping_distance") == pytest.approx(library.stopping_distance, rel=1e-3)
