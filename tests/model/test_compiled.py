@@ -31,8 +31,15 @@ def _compiled_modules() -> list[str]:
 
 
 # The shipped scenarios at 100 Hz, the paper's at its own 1 kHz, and variants that reach the
-# branches the shipped ones do not: independent wheels on two axles, She's law, noisy sensors.
+# branches the shipped ones do not: independent wheels on two axles, She's law, noisy sensors,
+# and the coach in flange contact with toothed wheels.
 CASES = {
+    "coach_curve_toothed": (
+        "coach_curve",
+        0.01,
+        {},
+        {"teeth": 80, "tooth_pitch_error": 5e-4, "edge_jitter": 2e-6, "seed": 5},
+    ),
     "paper": ("paper", 0.01, {}, {}),
     "paper_1kHz": ("paper", None, {}, {}),
     "gradient_curve": ("gradient_curve", 0.01, {}, {}),
