@@ -4,9 +4,11 @@ State vector x (model.md section 2): [s, V, then per wheelset: y, y_dot, psi, ps
 omega_left, omega_right, p]. A solid axle keeps omega_left == omega_right.
 
 Longitudinal and spin dynamics (eqs 20-23 restated, model.md section 6):
-  M_v V_dot = sum FX - M_v g sin(theta) - F_res(V)
-  I_y omega_dot = -T_b - r_l Fx_l - r_r Fx_r              (solid axle)
-  I_w omega_w_dot = -T_b/2 - r_w Fx_w                      (independently rotating wheel)
+  M_v V_dot = sum (FX + kappa M_z) - M_v g sin(theta) - F_res(V)
+  I_y omega_dot = -T_b - r_l Fx_l - r_r Fx_r - (Mz_l - Mz_r) sin(delta0)    (solid axle)
+  I_w omega_w_dot = -T_b/2 - r_w Fx_w -/+ Mz_w sin(delta0)   (independently rotating wheel)
+with M_z the creep forces' yaw moment (wheelset.py: each force acts on every coordinate its
+contact point moves with, so that a coasting run's energy never rises).
 Brake torque acts only while omega > 0 and never turns a wheel backwards; a locked wheel stays at
 omega = 0 while its creep torque does not exceed T_b (stick).
 
@@ -66,8 +68,15 @@ from rail_abs_sim.model.wheelset import (
     yaw_moment,
 )
 
-__all__ = ["V_MIN", "ModelContext", "Plant", "PlantOutput", "WheelsetForces", "rhs"]
-__all__ += ["wheelset_forces"]
+__all__ = [
+    "V_MIN",
+    "ModelContext",
+    "Plant",
+    "PlantOutput",
+    "WheelsetForces",
+    "rhs",
+    "wheelset_forces",
+]
 _NO_WHEEL = (0.0, 0.0, 0.0)
 _NO_TRANSFER = (0.0,)
 N_STATE = 7  # states per wheelset
