@@ -276,3 +276,13 @@ def test_a_field_the_bag_lacks_gives_a_reason(short_bag: Path) -> None:
     assert report.value("adhesion_utilisation") is None
     assert "no field 'mu_available_left'" in (report["adhesion_utilisation"].reason or "")
     assert report.value("stopping_distance") == pytest.approx(50.0, abs=1e-3)
+
+
+def test_axle_speed_error_is_the_sensors_departure_from_the_truth(
+    synthetic_bag: BagFactory,
+) -> None:
+    """The synthetic sensor reads V (1 - slip) / r, which is how the truth's wheels turn, locked
+    ones included (slip 1): no error. The graph test with a stuck sensor
+    (tests/graph/test_scenarios_and_bad_commands.py) checks a real one."""
+    report = compute_metrics(read_bag(synthetic_bag(replace(SHORT, locks=((0, 3.0, 4.0),)))))
+    assert report.value("axle_speed_error_max") < 1e-9

@@ -108,6 +108,11 @@ def test_a_sensor_fault_reaches_the_bag_and_the_report(tmp_path):
     assert held.size > 100 and np.all(held == held[0])
     report = compute_metrics(bag)
     assert report.value("sensor_fault_events") == 1
+    spin = 0.5 * (truth["omega_left"][:, 0] + truth["omega_right"][:, 0])
+    moving = truth["v"] > 0.5
+    assert report.value("axle_speed_error_max") == pytest.approx(
+        float(np.max(np.abs(held[0] - spin[faulted & moving]))), rel=1e-9
+    )
     assert report.value("sensor_fault_time") == pytest.approx(
         report.value("run_duration") - 3.0, abs=0.02
     )

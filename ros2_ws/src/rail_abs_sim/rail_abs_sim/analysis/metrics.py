@@ -35,6 +35,7 @@ COMMAND = "/rail/brake/command"
 BRAKE = "/rail/brake/status"
 ABS = "/rail/abs/status"
 TIMING = "/rail/sim/timing"
+SENSORS = "/rail/sensors/axle_speed"
 SIM = sim_status.SIM
 GRAVITY = 9.80665  # m/s^2
 ATMOSPHERE = 101_325.0  # Pa
@@ -881,8 +882,28 @@ def sensor_metrics(c: _Context) -> list[Metric]:
         codes = faults()
         return sum(sum(1 for _ in runs(codes[:, axle] > 0)) for axle in range(codes.shape[1]))
 
+    def speed_error() -> float:
+        """max |measured - true axle speed| over the samples both topics have, V > v_min."""
+        truth, sensors = c.topic(TRUTH), c.topic(SENSORS)
+        both, at_truth, at_sensor = np.intersect1d(
+            stamps(truth), stamps(sensors), assume_unique=True, return_indices=True
+        )
+        moving = np.asarray(truth["v"], dtype=float)[at_truth] > c.params.v_min
+        if not both.size or not moving.any():
+            raise MissingInputError(f"no sensor sample at a truth state with V > {c.params.v_min}")
+        spin = np.asarray(truth["omega_left"]) + np.asarray(truth["omega_right"])
+        true = 0.5 * spin[at_truth]
+        measured = np.asarray(sensors["axle_speed"], dtype=float)[at_sensor]
+        return float(np.max(np.abs(measured - true)[moving]))
+
     return [
         _metric("sensor_fault_time", "s", "time with any axle speed sensor faulted", fault_time),
+        _metric(
+            "axle_speed_error_max",
+            "rad/s",
+            "max |AxleSpeed.axle_speed - the truth's mean wheel spin| per axle, V > v_min",
+            speed_error,
+        ),
         _metric(
             "sensor_fault_events",
             "count",
