@@ -35,6 +35,19 @@ def test_the_profile_sets_the_default_writers_times():
     assert writers[0].find("p:qos", NS) is None, "ROS QoS stays the nodes' own"
 
 
+def test_the_profile_announces_participants_often_enough_for_a_staggered_start():
+    """Nodes started one by one (docs/controllers.md) found each other up to 3 s late with the
+    default announcement period, beyond the plant's 2 s wait for the first command."""
+    root = ET.parse(dds_profile()).getroot()
+    participants = root.findall("p:participant", NS)
+    assert [p.get("is_default_profile") for p in participants] == ["true"]
+    discovery = participants[0].find("p:rtps/p:builtin/p:discovery_config", NS)
+    assert duration_s(discovery.find("p:leaseAnnouncement", NS)) == pytest.approx(0.5)
+    initial = discovery.find("p:initialAnnouncements", NS)
+    assert int(initial.findtext("p:count", namespaces=NS)) == 20
+    assert duration_s(initial.find("p:period", NS)) == pytest.approx(0.1)
+
+
 def test_the_runner_hands_the_profile_to_the_nodes_unless_one_is_set(monkeypatch):
     monkeypatch.delenv(DDS_PROFILE_ENV, raising=False)
     assert isolated_env(5)[DDS_PROFILE_ENV] == dds_profile()

@@ -13,8 +13,27 @@
     once per ten steps (docs/benchmarks.md).
   - heartbeatPeriod 100 ms (default 3 s). A NACK ignored in those 10 ms is sent again after the
     next heartbeat, so a lost sample is repaired within about 0.1 s instead of 3 s.
+
+  Participant discovery, for nodes started one after another (docs/controllers.md, "Running
+  one"): 20 initial announcements 100 ms apart (default 5) and one every 0.5 s after them
+  (default 3 s). With the defaults, a participant that missed another's first announcements
+  found it only at its next one, up to 3 s later: the plant had by then waited its 2 s for the
+  first command and run on without the controller.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="rail_abs_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          <initialAnnouncements>
+            <count>20</count>
+            <period><sec>0</sec><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <data_writer profile_name="rail_abs_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
