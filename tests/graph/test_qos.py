@@ -37,7 +37,11 @@ node.create_subscription(BrakeDemand, "rail/brake/demand", got.append, qos)
 durability = {}
 import time
 deadline = time.monotonic() + 20.0
-while not got and time.monotonic() < deadline:
+def known(topic):  # discovery of each publisher comes in its own time: wait for both
+    return bool(node.get_publishers_info_by_topic(topic))
+while time.monotonic() < deadline and not (
+    got and known("rail/brake/demand") and known("rail/truth/state")
+):
     rclpy.spin_once(node, timeout_sec=0.1)
 for topic in ("rail/brake/demand", "rail/truth/state"):
     infos = node.get_publishers_info_by_topic(topic)
