@@ -2,12 +2,13 @@
 
 Prints, for the shipped coach programme and one controller (default rule_based, measured
 only, with the coach's tuning):
-- the whole battery in process (every case with the controller and with the oracle) on the
-  embedded Dask cluster with 2 workers, start-up and scorecard included, into a fresh folder
-  (target: under 2 minutes on the 2-core machine);
+- the whole battery in process (every case with the controller and with each of the oracle's
+  strategies) on the embedded Dask cluster with 2 workers, start-up and scorecard included,
+  into a fresh folder (target: under 2 minutes on the 2-core machine);
 - the baseline measured in the same run: the same distinct runs' work (sweep.engine.run_case
   with the figure) in a plain loop, and the battery's ratio to it;
-- the oracle's cost against the controller's, summed over the cases;
+- a second controller's battery (WSP off) with the first one's oracle runs kept (--references);
+- the oracle's runs' cost against the controller's, summed over the cases;
 - with --graph N, the wall time per case through the ROS node graph (run_scenario) for the
   first N cases, against the same cases in process.
 
@@ -20,14 +21,16 @@ import argparse
 import os
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from bench_model import cpu_model
 
 from rail_abs_sim import wsp_test
-from rail_abs_sim.sweep.engine import case_keys, run_case_graph
+from rail_abs_sim.sweep.engine import Job, case_keys, run_case_graph
+from rail_abs_sim.sweep.spec import Case
 from rail_abs_sim.wsp_test import ControllerUnderTest, battery_spec, load_programme
-from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB, TESTED
+from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB, REFERENCE_JOB, TESTED
 
 TUNING = {"reference_decel": 1.8, "cutout_speed": 4.0, "pulse_speed": 3.7}
 
@@ -44,26 +47,37 @@ def main() -> None:
     )
     programme = load_programme(wsp_test.default_programme())
     spec = battery_spec(programme, controller)
+    unique: dict[str, tuple[Case, Job]] = {}  # each distinct run once, as the battery runs them
+    for job, keep in ((REFERENCE_JOB, False), (IN_PROCESS_JOB, True)):
+        cases = [case for case in spec.cases if (case.factors["role"] == TESTED) == keep]
+        part = replace(spec, cases=tuple(cases))
+        unique |= {key: (case, job) for key, case in zip(case_keys(part, job), cases, strict=True)}
     print(f"machine: {cpu_model()}, {os.cpu_count()} cores; programme {programme.name}, "
-          f"{len(programme.cases)} cases, {len(set(case_keys(spec, IN_PROCESS_JOB)))} distinct "
-          f"runs, {controller.name}")  # fmt: skip
-    unique = {key: case for key, case in zip(case_keys(spec, IN_PROCESS_JOB), spec.cases,
-                                              strict=True)}  # fmt: skip
-    start = time.perf_counter()  # each distinct run once, as the battery runs them
-    rows = [(case, IN_PROCESS_JOB.compute(case.document)) for case in unique.values()]
+          f"{len(programme.cases)} cases, {len(programme.strategies)} oracle strategies, "
+          f"{len(unique)} distinct runs, {controller.name}")  # fmt: skip
+    start = time.perf_counter()
+    rows = [(case, job.compute(case.document)) for case, job in unique.values()]
     loop = time.perf_counter() - start
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         card, _ = wsp_test.run(programme, controller, Path(tmp) / "card", workers=2)
         battery = time.perf_counter() - start
+        start = time.perf_counter()  # another controller's battery, the references kept
+        other = ControllerUnderTest("none", {})
+        kept = Path(tmp) / "card"
+        wsp_test.run(programme, other, Path(tmp) / "other", workers=2, references=kept)
+        shared = time.perf_counter() - start
     print(f"plain loop of the runs: {loop:.1f} s")
     print(f"battery, 2 workers:     {battery:.1f} s ({loop / battery:.2f}x the loop; "
           f"target < 120 s: {'met' if battery < 120 else 'MISSED'}); "
           f"{card.passed} of {len(card.cases)} cases passed")  # fmt: skip
-    walls = {role: sum(r["wall_time"] for c, r in rows if c.factors["role"] == role)
-             for role in (TESTED, "oracle")}  # fmt: skip
-    print(f"runs' wall time: controller {walls[TESTED]:.1f} s, oracle {walls['oracle']:.1f} s "
-          f"({walls['oracle'] / walls[TESTED]:.2f}x)")  # fmt: skip
+    print(f"a second controller's battery on the stored references (--references): {shared:.1f} s "
+          f"(target < 120 s: {'met' if shared < 120 else 'MISSED'})")  # fmt: skip
+    tested_wall = sum(r["wall_time"] for c, r in rows if c.factors["role"] == TESTED)
+    oracle_wall = sum(r["wall_time"] for c, r in rows if c.factors["role"] != TESTED)
+    print(f"runs' wall time: controller {tested_wall:.1f} s, the oracle's "
+          f"{len(programme.strategies)} strategies {oracle_wall:.1f} s "
+          f"({oracle_wall / tested_wall:.2f}x)")  # fmt: skip
     tested = [(c, r) for c, r in rows if c.factors["role"] == TESTED][: args.graph]
     for case, row in tested:
         start = time.perf_counter()

@@ -1,15 +1,14 @@
 """Issue 18: the shipped battery, in process on the embedded Dask cluster, for rule_based
-(measured only), bang_bang (with the truth) and WSP off; each scored against the oracle."""
+(measured only), bang_bang (with the truth) and WSP off; each scored against the reference, the
+shortest stop of the oracle's strategies, whose runs the three batteries share."""
 
 from __future__ import annotations
 
-import copy
 import json
 import math
-from pathlib import Path
+from dataclasses import replace
 
 import pytest
-import yaml
 
 from rail_abs_sim import wsp_test
 from rail_abs_sim.sweep.engine import case_keys
@@ -19,7 +18,7 @@ from rail_abs_sim.wsp_test import (
     default_programme,
     load_programme,
 )
-from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB
+from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB, REFERENCE_JOB, TESTED
 
 pytestmark = pytest.mark.slow
 
@@ -36,13 +35,22 @@ DEGRADED = ("low_emergency", "low_service", "very_low_emergency")
 
 @pytest.fixture(scope="module")
 def cards(tmp_path_factory):
-    """Each controller's scorecard of the shipped programme, and its folder."""
+    """Each controller's scorecard of the shipped programme, and its folder; the oracle's runs
+    kept in one folder of references for the three."""
     out = {}
+    references = tmp_path_factory.mktemp("references")
     for name, controller in CONTROLLERS.items():
         folder = tmp_path_factory.mktemp(name)
-        card, files = wsp_test.run(None, controller, folder, workers=2)
+        card, files = wsp_test.run(None, controller, folder, workers=2, references=references)
         out[name] = (card, folder, files)
     return out
+
+
+def _distinct_runs(controller: ControllerUnderTest, tested: bool) -> int:
+    spec = battery_spec(load_programme(default_programme()), controller)
+    cases = tuple(c for c in spec.cases if (c.factors["role"] == TESTED) == tested)
+    job = IN_PROCESS_JOB if tested else REFERENCE_JOB
+    return len(set(case_keys(replace(spec, cases=cases), job)))
 
 
 def test_every_case_runs_and_is_written_for_each_controller(cards):
@@ -73,20 +81,43 @@ def test_no_controller_lengthens_a_stop_on_dry_rail(cards):
                 assert abs(case.metrics["stopping_distance_extension"]) < 0.05
 
 
-def test_the_oracle_holds_every_axle_without_a_slide(cards):
+def test_the_reference_beats_every_controller_on_every_case(cards):
+    """No controller stops shorter than the reference; on dry rail all stop alike."""
+    for card, *_ in cards.values():
+        for case in card.cases:
+            extension = case.metrics["stopping_distance_extension"]
+            assert math.isfinite(extension) and extension >= 0.0, (card.controller.name, case.name)
+            assert case.oracle == case.references[case.reference]
+            stops = [row["stopping_distance"] for row in case.references.values()]
+            assert case.oracle["stopping_distance"] == min(stops)
+
+
+def test_the_oracle_peak_holds_without_a_lock_and_conditions_by_sliding(cards):
+    """On the continuous zones the peak strategy neither locks nor slides past the threshold;
+    the conditioning one slides its leading bogie by design; neither vents air."""
     for case in cards["none"][0].cases:
-        assert case.oracle["wheel_lock_events"] == 0, case.name
-        assert case.oracle["time_above_slip_threshold"] == 0.0, case.name
-        assert case.oracle["air_vented"] == 0.0  # its caps are not valves
+        peak, conditioning = case.references["peak"], case.references["conditioning"]
+        assert peak["air_vented"] == conditioning["air_vented"] == 0.0  # caps are not valves
+        if case.name.startswith(DEGRADED):
+            assert peak["wheel_lock_events"] == 0, case.name
+            assert peak["time_above_slip_threshold"] == 0.0, case.name
+            assert conditioning["time_above_slip_threshold"] > 1.0, case.name
+    chosen = {case.reference for case in cards["none"][0].cases if case.name.startswith(DEGRADED)}
+    assert chosen == {"peak", "conditioning"}  # each is the shorter stop somewhere
 
 
-def test_the_same_battery_twice_gives_the_same_scorecard(cards, tmp_path):
+def test_the_references_are_shared_and_the_same_battery_twice_gives_the_same_scorecard(
+    cards, tmp_path
+):
     card, folder, _ = cards["rule_based"]
+    oracle_runs = _distinct_runs(RULE_BASED, tested=False)
+    assert card.computed == _distinct_runs(RULE_BASED, tested=True) + oracle_runs
+    # the oracle's runs of cases on the same rail once: the failure's and the stuck sensor's
+    assert oracle_runs < 2 * len(card.cases)
+    for name in ("bang_bang", "none"):  # the references were kept: their own runs alone
+        assert cards[name][0].computed == _distinct_runs(CONTROLLERS[name], tested=True)
     again, _ = wsp_test.run(None, RULE_BASED, tmp_path / "again", workers=2)
-    # all computed anew, nothing reused; the oracle's runs of cases on the same rail once
-    assert again.computed == card.computed == len(set(case_keys(battery_spec(
-        load_programme(default_programme()), RULE_BASED), IN_PROCESS_JOB)))  # fmt: skip
-    assert again.computed < 2 * len(card.cases)  # wsp_failure_160's oracle is low_emergency's
+    assert again.computed == card.computed  # all computed anew, nothing reused
     first = _without_wall_times(json.loads((folder / "scorecard.json").read_text()))
     second = _without_wall_times(json.loads((tmp_path / "again" / "scorecard.json").read_text()))
     assert first == second
@@ -97,32 +128,6 @@ def _without_wall_times(data: dict) -> dict:
         for row in (case["metrics"], case["oracle"]):
             row.pop("wall_time")
     return data
-
-
-def _shipped_subset(folder: Path, names: tuple[str, ...], cleaning: bool = True) -> Path:
-    """The shipped programme with only the named cases, their zones' cleaning as given."""
-    document = yaml.safe_load(default_programme().read_text())
-    document["base"] = str(default_programme().parent / document["base"])
-    document["cases"] = [copy.deepcopy(c) for c in document["cases"] if c["name"] in names]
-    for case in document["cases"]:
-        for zone in case["set"].get("adhesion.contamination", {}).get("zones", []):
-            zone["cleaning"] = cleaning
-    assert [c["name"] for c in document["cases"]] == list(names)
-    path = folder / "programme.yaml"
-    path.write_text(yaml.safe_dump(document, sort_keys=False))
-    return path
-
-
-def test_the_oracle_beats_every_controller_where_the_rail_stays_as_it_is(tmp_path):
-    """Peak-hold is the bound where sliding does not change the rail: continuous zones with
-    their cleaning off (docs/wsp_test.md: where cleaning and short patches beat it)."""
-    names = ("low_emergency_160", "very_low_emergency_120", "high_to_low_160")
-    path = _shipped_subset(tmp_path, names, cleaning=False)
-    for controller in CONTROLLERS.values():
-        card, _ = wsp_test.run(path, controller, tmp_path / "runs", workers=2)  # oracle kept
-        for case in card.cases:
-            extension = case.metrics["stopping_distance_extension"]
-            assert math.isfinite(extension) and extension > 0.0, (controller.name, case.name)
 
 
 def test_compare_puts_the_scorecards_side_by_side(cards, tmp_path):

@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from rail_abs_sim.wsp_test import ProgrammeError, default_programme, load_programme
+from rail_abs_sim.wsp_test.programme import PEAK
 
 SHIPPED = default_programme()
 
@@ -55,6 +56,17 @@ def test_a_case_criterion_replaces_the_shared_one_and_null_drops_it(tmp_path):
     assert limits["stopping_distance_extension"] == 25.0  # the shared one
 
 
+def test_the_reference_is_the_peak_alone_unless_the_programme_names_strategies(tmp_path):
+    shipped = load_programme(SHIPPED).strategies
+    assert [(s.name, dict(s.params)) for s in shipped] == [
+        ("peak", {}),
+        ("conditioning", {"condition_axles": 2, "condition_slip": 0.3}),
+    ]
+    doc = _shipped()
+    del doc["reference"]
+    assert load_programme(_write(tmp_path, doc)).strategies == (PEAK,)
+
+
 def _with(path: str, value) -> dict:
     doc = _shipped()
     here = doc
@@ -84,6 +96,18 @@ def _with(path: str, value) -> dict:
         (_with("cases", []), "cases"),
         (_with("base", "missing.yaml"), "base"),
         (_with("colour", "red"), "colour"),
+        (_with("reference/strategies", []), "reference.strategies"),
+        (_with("reference/strategies/1/params", {"condition_axles": 5}),
+         "reference.strategies[1].params"),  # the coach has 4
+        (_with("reference/strategies/1/params", {"condition_axles": 1.5}),
+         "reference.strategies[1].params"),
+        (_with("reference/strategies/1/params", {"condition_slip": 1.2}),
+         "reference.strategies[1].params"),
+        (_with("reference/strategies/0/params", {"speed": 1.0}), "reference.strategies[0].params"),
+        (_with("reference/strategies/1/name", "peak"), "reference.strategies"),  # twice
+        (_with("reference/strategies/0/name", "a b"), "reference.strategies[0].name"),
+        (_with("reference/strategies/0/colour", 1), "reference.strategies[0].colour"),
+        (_with("reference/colour", 1), "reference.colour"),
     ],
 )  # fmt: skip
 def test_a_bad_programme_names_its_field(tmp_path, doc, field):

@@ -21,6 +21,7 @@ COMPILED = [
     "creepage",
     "lateral",
     "normal",
+    "oracle",
     "plant",
     "sensors",
     "toothed",

@@ -13,6 +13,14 @@ description: >-
   adhesion changes, intermittent patches, a sensor fault and the WSP unit's failure. Not the
   standard: its figures are this project's own.
 base: coach_wsp_base.yaml
+# the reference of each case: the shortest stop of the oracle's strategies (docs/wsp_test.md,
+# "The oracle"); both slide at the demand through a zone the wheels' inertia carries them over
+reference:
+  strategies:
+    - name: peak            # every axle at the peak of its creep-force curve
+      params: {}
+    - name: conditioning    # the leading bogie held at 30 % slip on the zones, to clean the rail
+      params: {condition_axles: 2, condition_slip: 0.3}
 criteria:
   stopping_distance_extension:
     max: 25.0

@@ -111,15 +111,23 @@ PEAK_XTOL = 1e-5  # tolerance of the peak's position in log10(gx) (decades)
 def peak_adhesion(
     law: str, cond: Any, V: float, normal: float, f11: float, fy_lin: float = 0.0
 ) -> float:
-    """The largest longitudinal force coefficient |Fx|/N the contact can give at speed V (-).
+    """The available adhesion: peak_point's coefficient (-)."""
+    return peak_point(law, cond, V, normal, f11, fy_lin)[0]
+
+
+def peak_point(
+    law: str, cond: Any, V: float, normal: float, f11: float, fy_lin: float = 0.0
+) -> tuple[float, float]:
+    """(The largest longitudinal force coefficient |Fx|/N the contact can give at speed V (-).
 
     The available adhesion, which a perfect wheel slide protection would use: the maximum over
     the longitudinal creepage gx of the saturated, falling-friction force (slip speed gx V),
     with the linear lateral force fy_lin held. Brent's search (maximise_brent) on log10(gx) in
-    [-5, 0], where the curve rises with gx to its peak and falls beyond it (falling friction).
+    [-5, 0], where the curve rises with gx to its peak and falls beyond it (falling friction);
+    and the creepage gx of that peak (-)).
     """
     if normal <= 0.0:
-        return 0.0
+        return 0.0, 0.0
     mu0, A, B, kA, kS = cond.mu0, cond.A, cond.B, cond.kA, cond.kS
     polach = law == "polach"
 
@@ -141,13 +149,22 @@ def peak_adhesion(
             q = saturation_factor(law, f_lin, mu_n, kA, kS)
         return q * fx_lin / normal
 
-    return max(maximise_brent(coefficient, -5.0, 0.0, PEAK_XTOL), coefficient(0.0))
+    log_gx, peak = argmax_brent(coefficient, -5.0, 0.0, PEAK_XTOL)
+    locked = coefficient(0.0)
+    return (peak, 10.0**log_gx) if peak >= locked else (locked, 1.0)
 
 
 def maximise_brent(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> float:
-    """The maximum of a unimodal f on [lo, hi]: Brent's method (Algorithms for Minimization
-    without Derivatives, 1973, ch. 5; scipy's fminbound), golden-section steps where a parabola
-    through the best three points does not help. Its position is within about xtol."""
+    """The maximum of a unimodal f on [lo, hi] (argmax_brent's value)."""
+    return argmax_brent(f, lo, hi, xtol)[1]
+
+
+def argmax_brent(
+    f: Callable[[float], float], lo: float, hi: float, xtol: float
+) -> tuple[float, float]:
+    """(x, f(x)) at the maximum of a unimodal f on [lo, hi]: Brent's method (Algorithms for
+    Minimization without Derivatives, 1973, ch. 5; scipy's fminbound), golden-section steps
+    where a parabola through the best three points does not help. x is within about xtol."""
     a, b = lo, hi
     x = w = v = a + _GOLDEN_STEP * (b - a)
     fx = fw = fv = -f(x)  # minimise -f
@@ -157,7 +174,7 @@ def maximise_brent(f: Callable[[float], float], lo: float, hi: float, xtol: floa
         tol1 = _SQRT_EPS * abs(x) + xtol / 3.0
         tol2 = 2.0 * tol1
         if abs(x - m) <= tol2 - 0.5 * (b - a):
-            return -fx
+            return x, -fx
         golden = True
         if abs(e) > tol1:  # a parabola through x, w and v
             r = (x - w) * (fx - fv)

@@ -39,11 +39,18 @@ from rail_abs_sim.model.brake import (
     pressure_rate,
     valve_targets,
 )
-from rail_abs_sim.model.contact import peak_adhesion
+from rail_abs_sim.model.contact import peak_point
 from rail_abs_sim.model.contamination import Contamination
 from rail_abs_sim.model.equilibrium import steady_curving
 from rail_abs_sim.model.errors import InputError, IntegrationError, StateError
 from rail_abs_sim.model.lateral import lateral_yaw_accelerations, small_creep_factor, steady_state
+from rail_abs_sim.model.oracle import (
+    OracleParams,
+    conditioning_torque,
+    held_torque,
+    peak_torque,
+    slides_through,
+)
 from rail_abs_sim.model.params import VALVE_TYPES, VehicleParams
 from rail_abs_sim.model.scenario import Scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
@@ -298,11 +305,10 @@ class Plant:
         scenario: Scenario,
         *,
         max_substep: float | None = None,
-        peak_hold: float | None = None,
+        peak_hold: OracleParams | None = None,
     ) -> None:
         self.params = params
-        # the oracle (_hold_peak): each cylinder at most at the pressure whose brake torque its
-        # axle's peak creep force holds, less this fraction; None: the cylinders as commanded
+        # the oracle's brake (_hold_peak, model/oracle.py); None: the cylinders as commanded
         self.peak_hold = peak_hold
         self._caps: list[float] = []  # the oracle's pressure caps over this period (Pa)
         self.scenario = scenario
@@ -347,6 +353,7 @@ class Plant:
         self.modes = [MODE_APPLY] * n  # valve mode per axle of the latest command (-)
         self.vented = [0.0] * n  # pressure each cylinder has exhausted since the start (Pa)
         self._unheld = [0.0] * n  # the oracle's cylinders as the command alone fills them (Pa)
+        self._through = [-1] * n  # the zone each oracle axle slides through, eq (O3); -1 none
         self._valves = valve_groups(params)
         k = params.axles_per_bogie
         self._bogie = tuple(i // k if params.n_bogies else 0 for i in range(n))
@@ -363,9 +370,9 @@ class Plant:
         self._sample: AxleSpeedSample | None = self._take_sample()
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, **kwargs: float) -> Plant:
+    def from_scenario(cls, scenario: Scenario, max_substep: float | None = None) -> Plant:
         """A plant with the scenario's own vehicle parameters."""
-        return cls(scenario.params, scenario, **kwargs)
+        return cls(scenario.params, scenario, max_substep=max_substep)
 
     # -------------------------------------------------------------- state access
 
@@ -809,14 +816,15 @@ class Plant:
 
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
-        speed and normal force (contact.peak_adhesion), the ceiling a WSP can brake against."""
-        p = self.params
-        return tuple(
-            peak_adhesion(
-                p.saturation, self._wheel_condition(i, side), self.V, getattr(f, f"n_{side}"),
-                p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
-            )
-            for i, f in enumerate(self._forces)
+        speed and normal force (contact.peak_point), the ceiling a WSP can brake against."""
+        return tuple(self._peak_point(i, side)[0] for i in range(self.n_axles))
+
+    def _peak_point(self, axle: int, side: str) -> tuple[float, float]:
+        """(Peak coefficient, its creepage) of one wheel's creep-force curve (-)."""
+        p, f = self.params, self._forces[axle]
+        return peak_point(
+            p.saturation, self._wheel_condition(axle, side), self.V, getattr(f, f"n_{side}"),
+            p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
         )  # fmt: skip
 
     def _hold_peak(self, h: float, command: tuple[float, ...]) -> None:
@@ -827,17 +835,39 @@ class Plant:
             self._unheld[i] = cylinder_step(self._unheld[i], command[i], h, self.params)
             self.pressure[i] = min(self._unheld[i], self._caps[i])
 
-    def _peak_caps(self, margin: float) -> list[float]:
-        """The oracle's caps (peak_hold), from the state at t_k, held over the period's
-        sub-steps: each cylinder's pressure at most (1 - margin) times the one whose brake
-        torque (eq 24) the axle's peak creep forces hold, r_l mu_l N_l + r_r mu_r N_r with mu
-        each wheel's available adhesion. The pressure taken off is not air vented."""
-        left, right = self._peak_adhesion("l"), self._peak_adhesion("r")
+    def _peak_caps(self, oracle: OracleParams) -> list[float]:
+        """The oracle's caps (peak_hold) from the state at t_k, held over the period's sub-steps
+        (Pa), eqs (O1)-(O4) of model/oracle.py. The pressure taken off is not air vented."""
         gain = self.params.brake_gain
-        return [
-            (1.0 - margin) * (f.r_l * left[i] * f.n_l + f.r_r * right[i] * f.n_r) / gain
-            for i, f in enumerate(self._forces)
-        ]
+        return [self._axle_cap(i, oracle) / gain for i in range(self.n_axles)]
+
+    def _axle_cap(self, i: int, oracle: OracleParams) -> float:
+        """One axle's brake-torque cap (N m; inf: the demand)."""
+        p, f = self.params, self._forces[i]
+        (mu_l, gx_l), (mu_r, gx_r) = self._peak_point(i, "l"), self._peak_point(i, "r")
+        t_peak = peak_torque(oracle.margin, f.r_l * mu_l * f.n_l + f.r_r * mu_r * f.n_r)
+        t_creep = f.r_l * abs(f.fx_l) + f.r_r * abs(f.fx_r)
+        beyond = abs(f.gx_l) > gx_l or abs(f.gx_r) > gx_r
+        zone = self._rails[i][1]
+        if zone != self._through[i]:
+            self._through[i] = -1
+        if zone < 0 or self.contamination is None or self.V <= 0.0:
+            return held_torque(oracle.margin, t_peak, t_creep, beyond)
+        omega = 0.5 * (self.omega_l[i] + self.omega_r[i])
+        if oracle.slide_through and self._through[i] < 0:
+            left, right = self._wheel_condition(i, "l"), self._wheel_condition(i, "r")
+            t_kin = f.r_l * left.mu(self.V) * f.n_l + f.r_r * right.mu(self.V) * f.n_r
+            t_fill = self._unheld[i] * p.brake_gain
+            end = self.contamination.zones[zone].end
+            t_left = (end - self.s - self._positions[i]) / self.V
+            if slides_through(t_fill, t_peak, t_kin, omega, p.I_y, t_left):
+                self._through[i] = zone
+        if self._through[i] == zone:
+            return math.inf
+        if i < oracle.condition_axles and self.contamination.zones[zone].cleaning:
+            target = (1.0 - oracle.condition_slip) * self.V / p.r0
+            return conditioning_torque(t_creep, omega, target, p.I_y, oracle.condition_tau)
+        return held_torque(oracle.margin, t_peak, t_creep, beyond)
 
     def _wheel_condition(self, axle: int, side: str) -> AdhesionCondition:
         """The condition under one wheel: the adhesion map's, or its contaminated cell's."""

@@ -28,6 +28,7 @@ from rail_abs_controller.api import (
 )
 from rail_abs_controller.errors import PluginNotFoundError
 from rail_abs_sim.model.errors import ScenarioError
+from rail_abs_sim.model.oracle import OracleParams
 from rail_abs_sim.model.params import VehicleParams
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import Scenario
@@ -119,11 +120,17 @@ def fail_safe(inp: ControllerInput) -> ControllerOutput:
     )
 
 
-def peak_hold(controller: Any) -> float | None:
-    """The plant's peak_hold for this controller: the oracle's margin, else None."""
+def peak_hold(controller: Any) -> OracleParams | None:
+    """The plant's peak_hold for this controller: the oracle's strategy, else None."""
     if controller is None or not getattr(type(controller), "PEAK_HOLD", False):
         return None
-    return float(controller.params["margin"])
+    params = controller.params
+    return OracleParams(
+        margin=float(params["margin"]),
+        slide_through=bool(params["slide_through"]),
+        condition_axles=int(params["condition_axles"]),
+        condition_slip=float(params["condition_slip"]),
+    )
 
 
 def controller_view(scenario: Scenario) -> Callable[..., ControllerInput]:

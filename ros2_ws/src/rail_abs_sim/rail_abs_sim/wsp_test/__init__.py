@@ -27,6 +27,7 @@ from rail_abs_sim.wsp_test.programme import (
     Programme,
     ProgrammeCase,
     ProgrammeError,
+    Strategy,
     default_programme,
     load_programme,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "ProgrammeCase",
     "ProgrammeError",
     "Scorecard",
+    "Strategy",
     "battery_spec",
     "default_programme",
     "load_programme",

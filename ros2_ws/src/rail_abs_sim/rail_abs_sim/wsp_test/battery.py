@@ -1,9 +1,9 @@
-"""Running a programme for one controller: every case twice, with the controller under test and
-with the oracle (the reference a perfect WSP reaches), on the sweep engine (Dask, or a serial
-loop); then each case scored against its criteria.
+"""Running a programme for one controller: every case with the controller under test and with
+each of the oracle's strategies (the programme's reference), on the sweep engine (Dask, or a
+serial loop); then each case scored against its criteria.
 
 The stopping-distance extension of a case is 100 (d / d_oracle - 1) %, with d the controller's
-stopping distance and d_oracle the oracle's on the same case.
+stopping distance and d_oracle the shortest of the oracle's strategies' on the same case.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import shlex
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from rail_abs_controller import plugin_loader
@@ -27,11 +28,18 @@ from rail_abs_sim.model.scenario import scenario_document, scenario_from_mapping
 from rail_abs_sim.sweep.engine import CaseStore, Job, Progress, execute, run_case, run_case_graph
 from rail_abs_sim.sweep.spec import Case, SweepSpec
 from rail_abs_sim.wsp_test.figures import FIGURE, case_figure
-from rail_abs_sim.wsp_test.programme import Criterion, Programme, ProgrammeCase, ProgrammeError
+from rail_abs_sim.wsp_test.programme import (
+    Criterion,
+    Programme,
+    ProgrammeCase,
+    ProgrammeError,
+    Strategy,
+)
 
 ORACLE = "oracle"
-TESTED, REFERENCE = "tested", "oracle"  # the role of each run of a case
+TESTED = "tested"  # the role of the tested run of a case; the oracle's: reference_role()
 IN_PROCESS_JOB = Job(functools.partial(run_case, extra=case_figure), "wsp-test")
+REFERENCE_JOB = Job(run_case, "wsp-test-reference")  # the oracle's runs: no figure
 
 
 @dataclass(frozen=True)
@@ -63,8 +71,10 @@ class CaseScore:
     name: str
     description: str
     metrics: Mapping[str, Any]  # the tested run's row, with stopping_distance_extension
-    oracle: Mapping[str, Any]  # the oracle's row
+    oracle: Mapping[str, Any]  # the reference's row: the oracle's strategy that stopped shortest
     verdicts: tuple[tuple[Criterion, float | None, bool], ...]  # criterion, value, passed
+    reference: str  # that strategy's name
+    references: Mapping[str, Mapping[str, Any]]  # every strategy's row, by name
 
     @property
     def passed(self) -> bool:
@@ -86,29 +96,42 @@ class Scorecard:
         return sum(case.passed for case in self.cases)
 
 
+def reference_role(strategy: Strategy) -> str:
+    """The role of the oracle's run of a case with this strategy."""
+    return f"{ORACLE}:{strategy.name}"
+
+
+def _oracle_section(strategy: Strategy) -> dict[str, Any]:
+    return {"name": ORACLE, "params": dict(strategy.params), "truth_inputs": True}
+
+
 def battery_spec(programme: Programme, controller: ControllerUnderTest) -> SweepSpec:
-    """The programme's runs as a sweep: each case with the controller, then with the oracle."""
+    """The programme's runs as a sweep: each case with the controller, then with each of the
+    oracle's strategies."""
     n_axles = scenario_from_mapping(programme.cases[0].document).params.n_axles
     tested = _checked(controller, n_axles)
-    oracle = {"name": ORACLE, "params": {}, "truth_inputs": True}
+    runs = [(TESTED, controller.name, tested)] + [
+        (reference_role(s), ORACLE, _oracle_section(s)) for s in programme.strategies
+    ]
     cases: list[Case] = []
     for case in programme.cases:
-        for role, section in ((TESTED, tested), (REFERENCE, oracle)):
+        for role, name, section in runs:
             document = copy.deepcopy(dict(case.document))
             document["controller"] = section
-            if role == REFERENCE:  # a perfect WSP never fails: the rail and the stop alone
+            if role != TESTED:  # a perfect WSP never fails and reads the truth, not sensors
                 document.pop("controller_failure", None)
+                document["sensors"] = {**document["sensors"], "faults": []}
             try:
                 document = scenario_document(scenario_from_mapping(document))
             except ModelError as err:
                 raise ProgrammeError(
                     f"case {case.name}", role, f"a valid scenario ({err})"
                 ) from None
-            name = controller.name if role == TESTED else ORACLE
             factors = {"programme_case": case.name, "role": role}
             cases.append(Case(len(cases), factors, name, None, document))
     names = tuple(case.name for case in programme.cases)
-    matrix: dict[str, tuple[Any, ...]] = {"programme_case": names, "role": (TESTED, REFERENCE)}
+    roles = tuple(role for role, *_ in runs)
+    matrix: dict[str, tuple[Any, ...]] = {"programme_case": names, "role": roles}
     return SweepSpec(
         programme.name, programme.path, matrix, (controller.name, ORACLE), tuple(cases)
     )
@@ -139,21 +162,28 @@ def run_battery(
     workers: int | None = None,
     serial: bool = False,
     progress: Progress | None = None,
+    references: Path | None = None,
 ) -> Scorecard:
-    """Every case of the programme with the controller and the oracle, scored. With out, each
-    finished run is stored under out/cases (a rerun computes only what is missing). graph: the
-    controller's runs through the ROS node graph (the oracle's stay in process)."""
+    """Every case of the programme with the controller and the oracle's strategies, scored.
+    With out, each finished run is stored under out/cases (a rerun computes only what is
+    missing); the oracle's under references/cases where given, which batteries of other
+    controllers on the programme can share. graph: the controller's runs through the ROS node
+    graph (the oracle's stay in process)."""
     spec = battery_spec(programme, controller)
     if controller.node and not graph:
         raise ProgrammeError("--controller-node", shlex.join(controller.node), "with --graph")
-    store = CaseStore(out)
+    stores = (CaseStore(out), CaseStore(out if references is None else references))
     job = graph_job(controller.node) if graph else IN_PROCESS_JOB
-    rows, computed = _rows(spec, store, job, scheduler, workers, serial, progress)
+    rows, computed = _rows(spec, stores, job, scheduler, workers, serial, progress)
     by_case: dict[tuple[str, str], Mapping[str, Any]] = {
         (row["programme_case"], row["role"]): row for row in rows
     }
     scores = tuple(
-        score_case(case, by_case[case.name, TESTED], by_case[case.name, REFERENCE])
+        score_case(
+            case,
+            by_case[case.name, TESTED],
+            {s.name: by_case[case.name, reference_role(s)] for s in programme.strategies},
+        )
         for case in programme.cases
     )
     return Scorecard(programme, controller, graph, scores, computed)
@@ -171,20 +201,20 @@ def graph_job(node: tuple[str, ...] = ()) -> Job:
 
 def _rows(
     spec: SweepSpec,
-    store: CaseStore,
+    stores: tuple[CaseStore, CaseStore],
     job: Job,
     scheduler: str | None,
     workers: int | None,
     serial: bool,
     progress: Progress | None,
 ) -> tuple[list[dict[str, Any]], int]:
-    """Every run's row: the oracle's always in process, the tested ones by job."""
+    """Every run's row: the oracle's always in process, into stores[1], then the tested ones by
+    job, into stores[0]."""
+    store, reference_store = stores
     options: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "serial": serial}
-    if job is IN_PROCESS_JOB:
-        return execute(spec, store, job=job, progress=progress, **options)
-    oracle = _subset(spec, REFERENCE)
-    oracle_rows, n_oracle = execute(oracle, store, job=IN_PROCESS_JOB, progress=progress,
-                                    **options)  # fmt: skip
+    oracle = _subset(spec, TESTED, keep=False)
+    oracle_rows, n_oracle = execute(oracle, reference_store, job=REFERENCE_JOB,
+                                    progress=progress, **options)  # fmt: skip
 
     def after_the_oracle(done: int, failed: int) -> None:
         if progress is not None:
@@ -195,21 +225,34 @@ def _rows(
     return oracle_rows + tested_rows, n_oracle + n_tested
 
 
-def _subset(spec: SweepSpec, role: str) -> SweepSpec:
-    cases = tuple(case for case in spec.cases if case.factors["role"] == role)
+def _subset(spec: SweepSpec, role: str, keep: bool = True) -> SweepSpec:
+    cases = tuple(case for case in spec.cases if (case.factors["role"] == role) == keep)
     return SweepSpec(spec.name, spec.path, spec.factors, spec.controllers, cases)
 
 
 def score_case(
-    case: ProgrammeCase, tested: Mapping[str, Any], oracle: Mapping[str, Any]
+    case: ProgrammeCase, tested: Mapping[str, Any], references: Mapping[str, Mapping[str, Any]]
 ) -> CaseScore:
-    """The case's verdicts; the tested row gains stopping_distance_extension (%)."""
+    """The case's verdicts against its reference, the strategy of the oracle's runs
+    (references, by strategy) that stopped shortest; the tested row gains
+    stopping_distance_extension (%)."""
+    stops = {name: _stop(row) for name, row in references.items()}
+    best = min(stops, key=lambda name: (math.isnan(stops[name]), stops[name]))
+    oracle = references[best]
     metrics = {**tested, "stopping_distance_extension": extension(tested, oracle)}
     verdicts = []
     for criterion in case.criteria:
         value = _value(metrics, criterion.metric)
         verdicts.append((criterion, value, criterion.passed(value)))
-    return CaseScore(case.name, case.description, metrics, oracle, tuple(verdicts))
+    return CaseScore(
+        case.name, case.description, metrics, oracle, tuple(verdicts), best,
+        MappingProxyType(dict(references)),
+    )  # fmt: skip
+
+
+def _stop(row: Mapping[str, Any]) -> float:
+    value = _value(row, "stopping_distance")
+    return math.nan if value is None else value
 
 
 def extension(tested: Mapping[str, Any], oracle: Mapping[str, Any]) -> float:

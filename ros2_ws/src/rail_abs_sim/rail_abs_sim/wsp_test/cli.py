@@ -44,6 +44,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--programme", type=Path, help="programme YAML (default: the shipped one)")
     parser.add_argument("--out", type=Path, help="scorecard folder (kept: a rerun resumes)")
+    parser.add_argument(
+        "--references",
+        type=Path,
+        metavar="DIR",
+        help="where the oracle's runs are kept, shared by batteries (default: --out)",
+    )
     parser.add_argument("--graph", action="store_true", help="runs through the ROS node graph")
     parser.add_argument("--scheduler", help="a Dask scheduler's address, tcp://host:port")
     parser.add_argument("--workers", type=int, help="embedded cluster's workers (default: cores)")
@@ -70,7 +76,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ProgrammeError as err:
         print(f"wsp_test: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    bar = None if args.quiet else ProgressBar(2 * len(programme.cases))
+    runs = (1 + len(programme.strategies)) * len(programme.cases)
+    bar = None if args.quiet else ProgressBar(runs)
     try:
         result = run(
             programme,
@@ -81,6 +88,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=args.workers,
             serial=args.serial,
             progress=None if bar is None else bar.update,
+            references=args.references,
         )
     except ProgrammeError as err:
         print(f"wsp_test: {err}", file=sys.stderr)
@@ -93,7 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             bar.close()
     card, files = result
     errors = sum(
-        bool(row.get("error")) for case in card.cases for row in (case.metrics, case.oracle)
+        bool(row.get("error"))
+        for case in card.cases
+        for row in (case.metrics, *case.references.values())
     )
     print(
         f"wsp_test {programme.name}, {controller.name}: {card.passed} of {len(card.cases)} "
@@ -131,6 +141,8 @@ def _check(args: argparse.Namespace) -> None:
         raise ProgrammeError("--out", None, "a scorecard folder")
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise ProgrammeError("--workers", args.workers, "1 to 256")
+    if args.references is not None and args.references.exists() and not args.references.is_dir():
+        raise ProgrammeError("--references", str(args.references), "a folder")
     if args.scheduler is not None and "://" not in args.scheduler:
         raise ProgrammeError("--scheduler", args.scheduler, "an address such as tcp://host:8786")
 

@@ -5,6 +5,10 @@ scenario built, before any case runs.
     name: coach_en15595_style
     description: ...
     base: coach_wsp_base.yaml         # beside the file, or a shipped scenario
+    reference:                        # the oracle's strategies: each case's reference is the
+      strategies:                     # shortest stop of them (default: peak alone)
+        - {name: peak, params: {}}
+        - {name: conditioning, params: {condition_axles: 2, condition_slip: 0.3}}
     criteria:                         # metric: {max or min: limit, source: where it comes from}
       stopping_distance_extension: {max: 25.0, source: project default}
       wheel_lock_time_max: {max: 0.0, source: project default}
@@ -25,8 +29,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
+from rail_abs_controller import plugin_loader
+from rail_abs_controller.errors import ControllerError
+from rail_abs_controller.host import check_plugin
 from rail_abs_sim.model.errors import ModelError
 from rail_abs_sim.model.scenario import scenario_document, scenario_from_mapping
 from rail_abs_sim.model.scenario_yaml import parse, read_text
@@ -51,7 +59,8 @@ CRITERION_METRICS = (
     "max_y_q",
     "controller_fault_time",
 )
-TOP_KEYS = ("name", "description", "base", "criteria", "cases")
+TOP_KEYS = ("name", "description", "base", "reference", "criteria", "cases")
+STRATEGY_KEYS = ("name", "params")
 CASE_KEYS = ("name", "description", "set", "criteria")
 
 
@@ -81,6 +90,17 @@ class Criterion:
 
 
 @dataclass(frozen=True)
+class Strategy:
+    """One way the oracle brakes: a name and the oracle plugin's parameters."""
+
+    name: str
+    params: Mapping[str, float]
+
+
+PEAK = Strategy("peak", MappingProxyType({}))
+
+
+@dataclass(frozen=True)
 class ProgrammeCase:
     """One run of the programme: its scenario without a controller, and its criteria."""
 
@@ -98,6 +118,7 @@ class Programme:
     description: str
     path: Path
     cases: tuple[ProgrammeCase, ...]
+    strategies: tuple[Strategy, ...] = (PEAK,)  # the reference: the shortest stop of these
 
 
 def default_programme() -> Path:
@@ -143,11 +164,43 @@ def programme_from_mapping(data: object, path: Path) -> Programme:
     if not isinstance(raw, list) or not raw:
         raise ProgrammeError("cases", raw, "a non-empty list of {name, description, set, criteria}")
     cases = tuple(_case(item, f"cases[{i}]", base, shared) for i, item in enumerate(raw))
-    names = [case.name for case in cases]
+    _unique([case.name for case in cases], "cases")
+    n_axles = scenario_from_mapping(cases[0].document).params.n_axles
+    default = {"strategies": [{"name": PEAK.name}]}
+    strategies = _strategies(mapping.get("reference", default), n_axles)
+    return Programme(name, str(mapping.get("description", "")), path, cases, strategies)
+
+
+def _unique(names: list[str], field: str) -> None:
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
-        raise ProgrammeError("cases", twice[0], "names that appear once")
-    return Programme(name, str(mapping.get("description", "")), path, cases)
+        raise ProgrammeError(field, twice[0], "names that appear once")
+
+
+def _strategies(raw: object, n_axles: int) -> tuple[Strategy, ...]:
+    """The reference's strategies, each checked against the oracle plugin's parameters."""
+    section = _mapping(raw, "reference", "a mapping {strategies: [{name, params}, ...]}")
+    _only(section, ("strategies",), "reference.")
+    items = section.get("strategies")
+    if not isinstance(items, list) or not items:
+        raise ProgrammeError("reference.strategies", items, "a non-empty list of {name, params}")
+    oracle = plugin_loader.load("oracle")
+    out = []
+    for i, item in enumerate(items):
+        where = f"reference.strategies[{i}]"
+        entry = _mapping(item, where, "a mapping {name, params}")
+        _only(entry, STRATEGY_KEYS, f"{where}.")
+        name = entry.get("name")
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ProgrammeError(f"{where}.name", name, "a name of letters, digits and _")
+        params = _mapping(entry.get("params", {}), f"{where}.params", "a mapping of name: value")
+        try:
+            check_plugin(oracle, dict(params), n_axles)
+        except (ControllerError, TypeError, ValueError) as err:
+            raise ProgrammeError(f"{where}.params", dict(params), str(err)) from None
+        out.append(Strategy(name, MappingProxyType(dict(params))))
+    _unique([strategy.name for strategy in out], "reference.strategies")
+    return tuple(out)
 
 
 def _case(

@@ -27,6 +27,7 @@ COLUMNS = (
     ("supervision_events", "superv.", "{:.0f}"),
     ("max_y_q", "Y/Q max", "{:.3f}"),
 )
+REFERENCE_HEAD = "reference (m)"  # the oracle's shortest stop, and its strategy
 AXLE_METRICS = ("slide_time_max_axle", "wheel_lock_time_axle", "lock_slide_distance_axle")
 
 
@@ -41,6 +42,9 @@ def scorecard_dict(card: Scorecard) -> dict[str, Any]:
         "truth_inputs": card.controller.truth_inputs,
         "node": list(card.controller.node),
         "graph": card.graph,
+        "reference": [
+            {"name": s.name, "params": dict(s.params)} for s in card.programme.strategies
+        ],
         "summary": {
             "cases": len(card.cases),
             "passed": card.passed,
@@ -70,7 +74,14 @@ def _case_dict(case: CaseScore) -> dict[str, Any]:
         ],
         "metrics": _metrics(case.metrics),
         "oracle": _metrics(case.oracle),
+        "reference": case.reference,
+        "references": {name: _reference(row) for name, row in case.references.items()},
     }
+
+
+def _reference(row: Mapping[str, Any]) -> dict[str, Any]:
+    """One oracle strategy's stop and its error, if it raised."""
+    return {"stopping_distance": _number(row.get("stopping_distance")), "error": row.get("error")}
 
 
 def _metrics(row: Mapping[str, Any]) -> dict[str, Any]:
@@ -135,8 +146,21 @@ def _summary_line(card: Scorecard, data: Mapping[str, Any]) -> str:
     )
 
 
+def _reference_text(case: CaseScore) -> str:
+    """The reference's stop and the strategy it came from."""
+    return f"{_cell(case.oracle.get('stopping_distance'), '{:.1f}')} ({case.reference})"
+
+
+def _references_line(case: CaseScore) -> str:
+    stops = ", ".join(
+        f"{name} {_cell(row.get('stopping_distance'), '{:.1f}')} m"
+        for name, row in case.references.items()
+    )
+    return f"- the oracle's strategies: {stops}; the reference is {case.reference}"
+
+
 def markdown(card: Scorecard, data: Mapping[str, Any]) -> str:
-    head = ["case", "pass", *(h for _, h, _ in COLUMNS), "failed criteria"]
+    head = ["case", "pass", *(h for _, h, _ in COLUMNS), REFERENCE_HEAD, "failed criteria"]
     lines = [
         f"# WSP test scorecard: {card.controller.name}",
         "",
@@ -150,6 +174,7 @@ def markdown(card: Scorecard, data: Mapping[str, Any]) -> str:
             case.name,
             "pass" if case.passed else "**FAIL**",
             *(_cell(case.metrics.get(m), f) for m, _, f in COLUMNS),
+            _reference_text(case),
             _verdict_text(case),
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -163,6 +188,7 @@ def markdown(card: Scorecard, data: Mapping[str, Any]) -> str:
                 f"{'pass' if ok else 'FAIL'} ({c.source})"
             )
         lines.append(_axle_line(case))
+        lines.append(_references_line(case))
         if case.metrics.get(FIGURE):
             lines.append(f"\n![{case.name}](figures/{case.name}.png)\n")
     return "\n".join(lines) + "\n"
@@ -202,12 +228,13 @@ def page(card: Scorecard, data: Mapping[str, Any]) -> str:
     esc = html.escape
     head = "".join(
         f"<th>{esc(h)}</th>"
-        for h in ("case", "pass", *(h for _, h, _ in COLUMNS), "failed criteria")
+        for h in ("case", "pass", *(h for _, h, _ in COLUMNS), REFERENCE_HEAD, "failed criteria")
     )
     rows = []
     for case in card.cases:
         verdict = '<td class="pass">pass</td>' if case.passed else '<td class="fail">FAIL</td>'
         cells = "".join(f"<td>{_cell(case.metrics.get(m), f)}</td>" for m, _, f in COLUMNS)
+        cells += f"<td>{esc(_reference_text(case))}</td>"
         rows.append(
             f'<tr><td class="name"><a href="#{esc(case.name)}">{esc(case.name)}</a></td>'
             f'{verdict}{cells}<td class="why">{esc(_verdict_text(case))}</td></tr>'
@@ -233,6 +260,7 @@ def _case_section(case: CaseScore) -> str:
         for c, v, ok in case.verdicts
     )
     axles = esc(_axle_line(case).removeprefix("- "))
+    axles += "<br>" + esc(_references_line(case).removeprefix("- "))
     image = case.metrics.get(FIGURE)
     figure = f'<img alt="{esc(case.name)}" src="data:image/png;base64,{image}">' if image else ""
     return (
