@@ -4,11 +4,14 @@ shortest stop of the oracle's strategies, whose runs the three batteries share."
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
+import yaml
 
 from rail_abs_sim import wsp_test
 from rail_abs_sim.sweep.engine import case_keys
@@ -128,6 +131,17 @@ def _without_wall_times(data: dict) -> dict:
         for row in (case["metrics"], case["oracle"]):
             row.pop("wall_time")
     return data
+
+
+def _shipped_subset(folder: Path, names: tuple[str, ...]) -> Path:
+    """The shipped programme with only the named cases (the graph tests' programme)."""
+    document = yaml.safe_load(default_programme().read_text())
+    document["base"] = str(default_programme().parent / document["base"])
+    document["cases"] = [copy.deepcopy(c) for c in document["cases"] if c["name"] in names]
+    assert [c["name"] for c in document["cases"]] == list(names)
+    path = folder / "programme.yaml"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
 
 
 def test_compare_puts_the_scorecards_side_by_side(cards, tmp_path):

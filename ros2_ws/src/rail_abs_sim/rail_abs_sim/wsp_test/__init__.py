@@ -1,5 +1,6 @@
 """The WSP test programme: a battery of braking tests, each case scored against its criteria and
-against the oracle, a perfect WSP's reference (docs/wsp_test.md).
+against its reference, the shortest stop of the oracle (a perfect WSP) over its strategies
+(docs/wsp_test.md).
 
     from rail_abs_sim import wsp_test
     card, files = wsp_test.run(

@@ -2,7 +2,8 @@
 shell over wsp_test.run).
 
     wsp_test --controller NAME [--params k=v ...] [--truth-inputs true|false]
-             [--programme FILE] --out DIR [--graph] [--scheduler ADDR] [--workers N] [--serial]
+             [--programme FILE] --out DIR [--references DIR] [--graph] [--scheduler ADDR]
+             [--workers N] [--serial]
     wsp_test --controller-node COMMAND [--controller LABEL] --graph --out DIR ...
     wsp_test --compare DIR_A DIR_B ... --out DIR
 

@@ -41,7 +41,7 @@ from rail_abs_sim.model.scenario_yaml import parse, read_text
 from rail_abs_sim.sweep.spec import SweepError, find_base, set_path
 
 # what a criterion can bound: the analysis's scalar metrics the scorecard shows, and the
-# stopping-distance extension over the oracle (%)
+# stopping-distance extension over the reference (%)
 CRITERION_METRICS = (
     "stopping_distance",
     "stopping_distance_extension",

@@ -142,7 +142,7 @@ def _summary_line(card: Scorecard, data: Mapping[str, Any]) -> str:
     return (
         f"**{card.controller.name}** ({view} inputs, {mode}) on programme "
         f"**{card.programme.name}**: {summary['passed']} of {summary['cases']} cases passed; "
-        f"mean stopping-distance extension over the oracle {mean_text}."
+        f"mean stopping-distance extension over the reference {mean_text}."
     )
 
 
