@@ -21,7 +21,6 @@ import argparse
 import os
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from bench_model import cpu_model
@@ -30,7 +29,7 @@ from rail_abs_sim import wsp_test
 from rail_abs_sim.sweep.engine import Job, case_keys, run_case_graph
 from rail_abs_sim.sweep.spec import Case
 from rail_abs_sim.wsp_test import ControllerUnderTest, battery_spec, load_programme
-from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB, REFERENCE_JOB, TESTED
+from rail_abs_sim.wsp_test.battery import TESTED, battery_parts
 
 TUNING = {"reference_decel": 1.8, "cutout_speed": 4.0, "pulse_speed": 3.7}
 
@@ -48,10 +47,8 @@ def main() -> None:
     programme = load_programme(wsp_test.default_programme())
     spec = battery_spec(programme, controller)
     unique: dict[str, tuple[Case, Job]] = {}  # each distinct run once, as the battery runs them
-    for job, keep in ((REFERENCE_JOB, False), (IN_PROCESS_JOB, True)):
-        cases = [case for case in spec.cases if (case.factors["role"] == TESTED) == keep]
-        part = replace(spec, cases=tuple(cases))
-        unique |= {key: (case, job) for key, case in zip(case_keys(part, job), cases, strict=True)}
+    for part, job in battery_parts(spec):
+        unique |= {key: (c, job) for key, c in zip(case_keys(part, job), part.cases, strict=True)}
     print(f"machine: {cpu_model()}, {os.cpu_count()} cores; programme {programme.name}, "
           f"{len(programme.cases)} cases, {len(programme.strategies)} oracle strategies, "
           f"{len(unique)} distinct runs, {controller.name}")  # fmt: skip

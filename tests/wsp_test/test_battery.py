@@ -7,7 +7,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -21,7 +20,7 @@ from rail_abs_sim.wsp_test import (
     default_programme,
     load_programme,
 )
-from rail_abs_sim.wsp_test.battery import IN_PROCESS_JOB, REFERENCE_JOB, TESTED
+from rail_abs_sim.wsp_test.battery import battery_parts
 
 pytestmark = pytest.mark.slow
 
@@ -51,9 +50,8 @@ def cards(tmp_path_factory):
 
 def _distinct_runs(controller: ControllerUnderTest, tested: bool) -> int:
     spec = battery_spec(load_programme(default_programme()), controller)
-    cases = tuple(c for c in spec.cases if (c.factors["role"] == TESTED) == tested)
-    job = IN_PROCESS_JOB if tested else REFERENCE_JOB
-    return len(set(case_keys(replace(spec, cases=cases), job)))
+    part, job = battery_parts(spec)[1 if tested else 0]
+    return len(set(case_keys(part, job)))
 
 
 def test_every_case_runs_and_is_written_for_each_controller(cards):

@@ -817,13 +817,19 @@ class Plant:
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
         speed and normal force (contact.peak_point), the ceiling a WSP can brake against."""
-        return tuple(self._peak_point(i, side)[0] for i in range(self.n_axles))
+        return tuple(
+            self._peak_point(i, side, self._wheel_condition(i, side))[0]
+            for i in range(self.n_axles)
+        )
 
-    def _peak_point(self, axle: int, side: str) -> tuple[float, float]:
-        """(Peak coefficient, its creepage) of one wheel's creep-force curve (-)."""
+    def _peak_point(
+        self, axle: int, side: str, condition: AdhesionCondition
+    ) -> tuple[float, float]:
+        """(Peak coefficient, its creepage) of one wheel's creep-force curve on its rail's
+        condition (-)."""
         p, f = self.params, self._forces[axle]
         return peak_point(
-            p.saturation, self._wheel_condition(axle, side), self.V, getattr(f, f"n_{side}"),
+            p.saturation, condition, self.V, getattr(f, f"n_{side}"),
             p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
         )  # fmt: skip
 
@@ -844,7 +850,8 @@ class Plant:
     def _axle_cap(self, i: int, oracle: OracleParams) -> float:
         """One axle's brake-torque cap (N m; inf: the demand)."""
         p, f = self.params, self._forces[i]
-        (mu_l, gx_l), (mu_r, gx_r) = self._peak_point(i, "l"), self._peak_point(i, "r")
+        left, right = self._wheel_condition(i, "l"), self._wheel_condition(i, "r")
+        (mu_l, gx_l), (mu_r, gx_r) = self._peak_point(i, "l", left), self._peak_point(i, "r", right)
         t_peak = peak_torque(oracle.margin, f.r_l * mu_l * f.n_l + f.r_r * mu_r * f.n_r)
         t_creep = f.r_l * abs(f.fx_l) + f.r_r * abs(f.fx_r)
         beyond = abs(f.gx_l) > gx_l or abs(f.gx_r) > gx_r
@@ -855,7 +862,6 @@ class Plant:
             return held_torque(oracle.margin, t_peak, t_creep, beyond)
         omega = 0.5 * (self.omega_l[i] + self.omega_r[i])
         if oracle.slide_through and self._through[i] < 0:
-            left, right = self._wheel_condition(i, "l"), self._wheel_condition(i, "r")
             t_kin = f.r_l * left.mu(self.V) * f.n_l + f.r_r * right.mu(self.V) * f.n_r
             t_fill = self._unheld[i] * p.brake_gain
             end = self.contamination.zones[zone].end

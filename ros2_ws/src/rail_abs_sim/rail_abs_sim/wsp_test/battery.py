@@ -14,7 +14,7 @@ import hashlib
 import math
 import shlex
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -212,22 +212,27 @@ def _rows(
     job, into stores[0]."""
     store, reference_store = stores
     options: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "serial": serial}
-    oracle = _subset(spec, TESTED, keep=False)
-    oracle_rows, n_oracle = execute(oracle, reference_store, job=REFERENCE_JOB,
+    (oracle, oracle_job), (tested, tested_job) = battery_parts(spec, job)
+    oracle_rows, n_oracle = execute(oracle, reference_store, job=oracle_job,
                                     progress=progress, **options)  # fmt: skip
 
     def after_the_oracle(done: int, failed: int) -> None:
         if progress is not None:
             progress(len(oracle.cases) + done, failed)
 
-    tested_rows, n_tested = execute(_subset(spec, TESTED), store, job=job,
+    tested_rows, n_tested = execute(tested, store, job=tested_job,
                                     progress=after_the_oracle, **options)  # fmt: skip
     return oracle_rows + tested_rows, n_oracle + n_tested
 
 
-def _subset(spec: SweepSpec, role: str, keep: bool = True) -> SweepSpec:
-    cases = tuple(case for case in spec.cases if (case.factors["role"] == role) == keep)
-    return SweepSpec(spec.name, spec.path, spec.factors, spec.controllers, cases)
+def battery_parts(
+    spec: SweepSpec, job: Job = IN_PROCESS_JOB
+) -> tuple[tuple[SweepSpec, Job], tuple[SweepSpec, Job]]:
+    """The battery's two parts, each with what its runs run: the oracle's runs (in process, no
+    figure), then the tested ones (job)."""
+    oracle = tuple(case for case in spec.cases if case.factors["role"] != TESTED)
+    tested = tuple(case for case in spec.cases if case.factors["role"] == TESTED)
+    return (replace(spec, cases=oracle), REFERENCE_JOB), (replace(spec, cases=tested), job)
 
 
 def score_case(
@@ -273,6 +278,7 @@ __all__ = [
     "CaseScore",
     "ControllerUnderTest",
     "Scorecard",
+    "battery_parts",
     "battery_spec",
     "extension",
     "run_battery",
