@@ -157,6 +157,23 @@ def test_a_stop_signal_while_the_executor_starts_exits_0(sig):
     assert "Traceback" not in stderr
 
 
+def test_a_node_whose_teardown_hangs_still_exits_and_says_where():
+    """run_node bounds the teardown (ros.stop_within): a node stuck there after its stop signal
+    exits with status 1 once its stop grace has passed, its threads' stacks on stderr. So no
+    node outlives a runner that died, whatever holds its teardown."""
+    process = start_slow_node(0.0, "hang", "2.0")
+    assert process.stdout is not None
+    while (line := process.stdout.readline()) and "constructed" not in line:
+        pass
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 1, stderr
+    assert "tearing down" in stderr
+    assert "Timeout (0:00:02)!" in stderr  # faulthandler's dump, the stuck frame named
+    assert "in destroy_node" in stderr
+
+
 def start_slow_node(delay: float, *extra: str) -> subprocess.Popen[str]:
     script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
     return subprocess.Popen(

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from rail_abs_controller.ros import STOP_GRACE
 from rail_abs_sim.analysis.metrics import MetricParams, compute_metrics
 from rail_abs_sim.analysis.regression import compare_commands
 from rail_abs_sim.bag import read_bag
@@ -343,7 +344,8 @@ def test_no_node_outlives_a_killed_runner(tmp_path):
     pids = json.loads((out / "pids.json").read_text())
     runner.kill()  # SIGKILL: the runner can do nothing; the kernel tells the nodes
     runner.wait(timeout=20)
-    deadline = time.monotonic() + 30
+    # a node stuck in its teardown ends itself after STOP_GRACE (a CI run once had one left)
+    deadline = time.monotonic() + STOP_GRACE + 10.0
     alive = dict(pids)
     while alive and time.monotonic() < deadline:
         alive = {

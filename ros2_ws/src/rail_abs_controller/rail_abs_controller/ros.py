@@ -52,6 +52,11 @@ LATCHED_QOS = QoSProfile(
 # reliable so that the recorder has every tick, which rclpy's best-effort clock subscription
 # (use_sim_time) accepts as well.
 TOPIC_QOS: dict[str, QoSProfile] = {"rail/brake/demand": LATCHED_QOS}
+# Wall time a node has, from the end of its body, to tear down and exit (s). Past it, its
+# threads' stacks go to stderr and it exits with status 1 (stop_within). Longer than the
+# runner's own bound (rail_abs_sim.graph.STOP_TIMEOUT, 20 s, then a dump and SIGKILL), which
+# comes first while the runner lives; this one holds where nobody is left to kill the node.
+STOP_GRACE = 25.0
 
 
 def qos_for(topic: str) -> QoSProfile:
@@ -116,6 +121,7 @@ def run_node(
     body: Callable[[Any, MessageLoop], None],
     args: Sequence[str] | None = None,
     own_signals: bool = False,
+    stop_grace: float = STOP_GRACE,
 ) -> int:
     """Create a node inside a ROS session and run body(node, loop) on the single-threaded executor.
 
@@ -126,6 +132,8 @@ def run_node(
 
     own_signals: rclpy's SIGINT/SIGTERM handlers are never installed; the body handles the
     signals (note_stop_signals), as the recorder does to drain its queues into the bag.
+    stop_grace: wall time for everything after the body, the process's exit included
+    (stop_within).
     """
     with ros_session(sys.argv if args is None else args):
         try:
@@ -147,6 +155,7 @@ def run_node(
         except (KeyboardInterrupt, ExternalShutdownException):
             _say(f"[{node.get_name()}] interrupted")
         finally:
+            stop_within(stop_grace)
             # rclpy's deferred signal thread walks the list of SIGINT guard conditions without a
             # lock; destroying one (the loop's, the executor's) while it still runs made a node
             # read freed memory and die by SIGSEGV on a SIGINT under load. Uninstalling joins
@@ -157,6 +166,17 @@ def run_node(
                 started[0].remove_node(node)
             node.destroy_node()
         return int(getattr(node, "exit_code", 0))
+
+
+def stop_within(seconds: float) -> None:
+    """Bound the rest of the process's life: after `seconds` of wall time, faulthandler's own
+    thread writes every thread's stack to stderr and exits the process with status 1, even
+    where the main thread is stuck in C code holding the GIL.
+
+    A node whose runner was killed gets SIGINT from the kernel (setpriv --pdeathsig), and has
+    no runner left to kill it if its teardown hangs in rclpy or DDS: a CI run found such a
+    controller alive 30 s after its runner had died, its log already closed."""
+    faulthandler.dump_traceback_later(seconds, exit=True)
 
 
 def start_executor(
