@@ -366,6 +366,9 @@ class Plant:
         self.angle = [0.0] * n  # each axle's angle turned since the start (rad)
         self._ahead = False  # the coming period is integrated, its valve command still owed
         self._truth: TruthSample | None = None  # truth() of the present step, once built
+        # each wheel's (condition, peak coefficient, its creepage) at the present t_k, once
+        # found: the truth's available adhesion and the oracle's caps read the same
+        self._peaks: dict[int, tuple[AdhesionCondition, float, float]] = {}
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -548,6 +551,7 @@ class Plant:
         self.k += 1
         self.t = self.k * self.dt
         self._truth = None
+        self._peaks.clear()
         self._sample = None if self._sensors.ideal else self._take_sample()
 
     def _check_command(self, valve_command: object) -> tuple[float, ...]:
@@ -817,21 +821,21 @@ class Plant:
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
         speed and normal force (contact.peak_point), the ceiling a WSP can brake against."""
-        return tuple(
-            self._peak_point(i, side, self._wheel_condition(i, side))[0]
-            for i in range(self.n_axles)
-        )
+        return tuple(self._wheel_peak(i, side)[1] for i in range(self.n_axles))
 
-    def _peak_point(
-        self, axle: int, side: str, condition: AdhesionCondition
-    ) -> tuple[float, float]:
-        """(Peak coefficient, its creepage) of one wheel's creep-force curve on its rail's
-        condition (-)."""
-        p, f = self.params, self._forces[axle]
-        return peak_point(
-            p.saturation, condition, self.V, getattr(f, f"n_{side}"),
-            p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
-        )  # fmt: skip
+    def _wheel_peak(self, axle: int, side: str) -> tuple[AdhesionCondition, float, float]:
+        """(The condition under one wheel, the peak coefficient of its creep-force curve there,
+        the peak's creepage (-)) at the present t_k, found once."""
+        wheel = 2 * axle + (0 if side == "l" else 1)
+        found = self._peaks.get(wheel)
+        if found is None:
+            p, f, condition = self.params, self._forces[axle], self._wheel_condition(axle, side)
+            mu, gx = peak_point(
+                p.saturation, condition, self.V, getattr(f, f"n_{side}"),
+                p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
+            )  # fmt: skip
+            found = self._peaks[wheel] = (condition, mu, gx)
+        return found
 
     def _hold_peak(self, h: float, command: tuple[float, ...]) -> None:
         """The oracle's cylinders (peak_hold): each at the lesser of the pressure the command
@@ -850,8 +854,7 @@ class Plant:
     def _axle_cap(self, i: int, oracle: OracleParams) -> float:
         """One axle's brake-torque cap (N m; inf: the demand)."""
         p, f = self.params, self._forces[i]
-        left, right = self._wheel_condition(i, "l"), self._wheel_condition(i, "r")
-        (mu_l, gx_l), (mu_r, gx_r) = self._peak_point(i, "l", left), self._peak_point(i, "r", right)
+        (left, mu_l, gx_l), (right, mu_r, gx_r) = self._wheel_peak(i, "l"), self._wheel_peak(i, "r")
         t_peak = peak_torque(oracle.margin, f.r_l * mu_l * f.n_l + f.r_r * mu_r * f.n_r)
         t_creep = f.r_l * abs(f.fx_l) + f.r_r * abs(f.fx_r)
         beyond = abs(f.gx_l) > gx_l or abs(f.gx_r) > gx_r
