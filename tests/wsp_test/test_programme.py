@@ -11,7 +11,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rail_abs_sim.wsp_test import ProgrammeError, default_programme, load_programme
+from rail_abs_sim.sweep.engine import case_keys
+from rail_abs_sim.wsp_test import (
+    ControllerUnderTest,
+    ProgrammeError,
+    battery_spec,
+    default_programme,
+    load_programme,
+)
+from rail_abs_sim.wsp_test.battery import REFERENCE_JOB
 from rail_abs_sim.wsp_test.programme import PEAK
 
 SHIPPED = default_programme()
@@ -161,3 +169,15 @@ def test_the_oracle_is_refused_outside_the_in_process_plant(tmp_path):
     assert done.returncode == 2
     assert "in process only" in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_a_strategy_that_acts_nowhere_on_a_case_shares_the_peak_run():
+    """Conditioning acts on cleaned zones only: on a dry case its run is the scenario of the
+    peak's (one key, run once); on a case with a cleaned zone it is a run of its own."""
+    programme = load_programme(SHIPPED)
+    spec = battery_spec(programme, ControllerUnderTest("none", {}))
+    runs = ((c.factors["programme_case"], c.factors["role"]) for c in spec.cases)
+    key = dict(zip(runs, case_keys(spec, REFERENCE_JOB), strict=True))
+    dry, cleaned = "dry_emergency_200", "low_emergency_80"
+    assert key[dry, "oracle:conditioning"] == key[dry, "oracle:peak"]
+    assert key[cleaned, "oracle:conditioning"] != key[cleaned, "oracle:peak"]

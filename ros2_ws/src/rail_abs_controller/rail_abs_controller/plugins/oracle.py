@@ -27,6 +27,10 @@ from rail_abs_controller.api import (
 )
 from rail_abs_controller.errors import ControllerParameterError
 
+# The parameters that act only on zones the wheels clean (eq O4): elsewhere a run with them is
+# the run without them.
+CONDITIONING = ("condition_axles", "condition_slip")
+
 
 class Oracle(Controller):
     """The driver's demand on every axle; the plant holds each axle (PEAK_HOLD)."""

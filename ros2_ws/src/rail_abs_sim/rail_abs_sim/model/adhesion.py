@@ -43,7 +43,12 @@ class AdhesionCondition:
 
     def mu(self, slip_speed: float) -> float:
         """Falling friction coefficient at the slip speed w (Polach 2005, eq. 13)."""
-        return self.mu0 * ((1.0 - self.A) * math.exp(-self.B * slip_speed) + self.A)
+        return falling_friction(self.mu0, self.A, self.B, slip_speed)
+
+
+def falling_friction(mu0: float, A: float, B: float, slip_speed: float) -> float:
+    """mu(w) = mu0 ((1 - A) exp(-B w) + A) at the slip speed w (m/s) (Polach 2005, eq. 13)."""
+    return mu0 * ((1.0 - A) * math.exp(-B * slip_speed) + A)
 
 
 CONDITIONS: Mapping[str, AdhesionCondition] = {

@@ -116,7 +116,13 @@ def peak_adhesion(
 
 
 def peak_point(
-    law: str, cond: Any, V: float, normal: float, f11: float, fy_lin: float = 0.0
+    law: str,
+    cond: Any,
+    V: float,
+    normal: float,
+    f11: float,
+    fy_lin: float = 0.0,
+    mu0: float | None = None,
 ) -> tuple[float, float]:
     """(The largest longitudinal force coefficient |Fx|/N the contact can give at speed V (-).
 
@@ -124,11 +130,12 @@ def peak_point(
     the longitudinal creepage gx of the saturated, falling-friction force (slip speed gx V),
     with the linear lateral force fy_lin held. Brent's search (maximise_brent) on log10(gx) in
     [-5, 0], where the curve rises with gx to its peak and falls beyond it (falling friction);
-    and the creepage gx of that peak (-)).
+    and the creepage gx of that peak (-)). mu0: in place of cond's (a contaminated cell's).
     """
     if normal <= 0.0:
         return 0.0, 0.0
-    mu0, A, B, kA, kS = cond.mu0, cond.A, cond.B, cond.kA, cond.kS
+    mu0 = cond.mu0 if mu0 is None else mu0
+    A, B, kA, kS = cond.A, cond.B, cond.kA, cond.kS
     polach = law == "polach"
 
     def coefficient(log_gx: float) -> float:

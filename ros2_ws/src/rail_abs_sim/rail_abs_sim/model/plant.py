@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap
+from rail_abs_sim.model.adhesion import AdhesionCondition, AdhesionMap, falling_friction
 from rail_abs_sim.model.brake import (
     MODE_APPLY,
     DeadTime,
@@ -368,7 +368,7 @@ class Plant:
         self._truth: TruthSample | None = None  # truth() of the present step, once built
         # each wheel's (condition, peak coefficient, its creepage) at the present t_k, once
         # found: the truth's available adhesion and the oracle's caps read the same
-        self._peaks: dict[int, tuple[AdhesionCondition, float, float]] = {}
+        self._peaks: dict[int, tuple[AdhesionCondition, float, float, float]] = {}
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -821,20 +821,21 @@ class Plant:
     def _peak_adhesion(self, side: str) -> tuple[float, ...]:
         """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
         speed and normal force (contact.peak_point), the ceiling a WSP can brake against."""
-        return tuple(self._wheel_peak(i, side)[1] for i in range(self.n_axles))
+        return tuple(self._wheel_peak(i, side)[2] for i in range(self.n_axles))
 
-    def _wheel_peak(self, axle: int, side: str) -> tuple[AdhesionCondition, float, float]:
-        """(The condition under one wheel, the peak coefficient of its creep-force curve there,
-        the peak's creepage (-)) at the present t_k, found once."""
+    def _wheel_peak(self, axle: int, side: str) -> tuple[AdhesionCondition, float, float, float]:
+        """(The condition under one wheel, its mu0 there, the peak coefficient of its
+        creep-force curve, the peak's creepage (-)) at the present t_k, found once."""
         wheel = 2 * axle + (0 if side == "l" else 1)
         found = self._peaks.get(wheel)
         if found is None:
-            p, f, condition = self.params, self._forces[axle], self._wheel_condition(axle, side)
+            p, f = self.params, self._forces[axle]
+            condition, mu0 = self._wheel_condition(axle, side)
             mu, gx = peak_point(
                 p.saturation, condition, self.V, getattr(f, f"n_{side}"),
-                p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"),
+                p.f11, -p.f22 * f.gy - p.f23 * getattr(f, f"gsp_{side}"), mu0,
             )  # fmt: skip
-            found = self._peaks[wheel] = (condition, mu, gx)
+            found = self._peaks[wheel] = (condition, mu0, mu, gx)
         return found
 
     def _hold_peak(self, h: float, command: tuple[float, ...]) -> None:
@@ -854,7 +855,8 @@ class Plant:
     def _axle_cap(self, i: int, oracle: OracleParams) -> float:
         """One axle's brake-torque cap (N m; inf: the demand)."""
         p, f = self.params, self._forces[i]
-        (left, mu_l, gx_l), (right, mu_r, gx_r) = self._wheel_peak(i, "l"), self._wheel_peak(i, "r")
+        left, mu0_l, mu_l, gx_l = self._wheel_peak(i, "l")
+        right, mu0_r, mu_r, gx_r = self._wheel_peak(i, "r")
         t_peak = peak_torque(oracle.margin, f.r_l * mu_l * f.n_l + f.r_r * mu_r * f.n_r)
         t_creep = f.r_l * abs(f.fx_l) + f.r_r * abs(f.fx_r)
         beyond = abs(f.gx_l) > gx_l or abs(f.gx_r) > gx_r
@@ -865,7 +867,9 @@ class Plant:
             return held_torque(oracle.margin, t_peak, t_creep, beyond)
         omega = 0.5 * (self.omega_l[i] + self.omega_r[i])
         if oracle.slide_through and self._through[i] < 0:
-            t_kin = f.r_l * left.mu(self.V) * f.n_l + f.r_r * right.mu(self.V) * f.n_r
+            mu_kin_l = falling_friction(mu0_l, left.A, left.B, self.V)
+            mu_kin_r = falling_friction(mu0_r, right.A, right.B, self.V)
+            t_kin = f.r_l * mu_kin_l * f.n_l + f.r_r * mu_kin_r * f.n_r
             t_fill = self._unheld[i] * p.brake_gain
             end = self.contamination.zones[zone].end
             t_left = (end - self.s - self._positions[i]) / self.V
@@ -878,15 +882,15 @@ class Plant:
             return conditioning_torque(t_creep, omega, target, p.I_y, oracle.condition_tau)
         return held_torque(oracle.margin, t_peak, t_creep, beyond)
 
-    def _wheel_condition(self, axle: int, side: str) -> AdhesionCondition:
-        """The condition under one wheel: the adhesion map's, or its contaminated cell's."""
+    def _wheel_condition(self, axle: int, side: str) -> tuple[AdhesionCondition, float]:
+        """The condition under one wheel, the adhesion map's or its contaminated zone's level,
+        and the mu0 it has there (the map's, or the wheel's cell's, cleaned)."""
         _, zone, cell = self._rails[axle]
         if zone < 0 or self.contamination is None:
-            return self._cond
-        level = self.contamination.levels[zone]
+            return self._cond, self._cond.mu0
         rail = 0 if side == "l" else 1
         mu0 = self.contamination.seen_mu0(2 * axle + rail, zone, rail, cell)
-        return AdhesionCondition(level.name, mu0, level.kA, level.kS, level.A, level.B)
+        return self.contamination.levels[zone], mu0
 
     @property
     def sensor_sample(self) -> AxleSpeedSample:

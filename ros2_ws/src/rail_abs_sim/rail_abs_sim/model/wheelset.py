@@ -31,43 +31,76 @@ V_MIN = 0.01  # speed floor in creepage denominators (m/s)
 FLANGE_SLIDE = 0.01  # slide speed at which the flange friction is fully developed (m/s)
 
 
-@dataclass
 class WheelsetForces:
-    """Everything the contact model gives for one wheelset at one state (a dataclass, not a
-    NamedTuple: the compiled model builds eight per sub-step on the coach, and a NamedTuple's
-    constructor is interpreted)."""
+    """Everything the contact model gives for one wheelset at one state. A plain class with its
+    own __init__: the compiled model builds eight per sub-step on the coach, and the __init__ a
+    dataclass or a NamedTuple generates stays interpreted (7 % of a run)."""
 
-    gx_l: float  # longitudinal creepage, left (-)
-    gx_r: float  # longitudinal creepage, right (-)
-    gy: float  # lateral creepage (-)
-    gsp_l: float  # spin creepage, left (1/m)
-    gsp_r: float  # spin creepage, right (1/m)
-    fx_l: float  # longitudinal creep force, wheelset frame, left (N)
-    fx_r: float  # right (N)
-    fy_l: float  # lateral creep force in the contact plane, left (N)
-    fy_r: float  # right (N)
-    mz_l: float  # spin moment, left (N m)
-    mz_r: float  # right (N m)
-    FX_l: float  # longitudinal force, track frame, left (N)
-    FX_r: float  # right (N)
-    FY_l: float  # lateral creep force, track frame, left (N)
-    FY_r: float  # right (N)
-    n_l: float  # tread normal force, left (N)
-    n_r: float  # right (N)
-    mu_l: float  # available adhesion at the slip speed, left (-)
-    mu_r: float  # right (-)
-    w_l: float  # slip speed, left (m/s)
-    w_r: float  # right (m/s)
-    q_l: float  # saturation factor F_sat/F_lin, left (-)
-    q_r: float  # right (-)
-    r_l: float  # rolling radius, left (m)
-    r_r: float  # right (m)
-    load_l: float  # wheel load Q, tread and flange, left (N)
-    load_r: float  # right (N)
-    flange_l: float  # flange normal force, left (N)
-    flange_r: float  # right (N)
-    flange_y_l: float  # flange force on the wheel, lateral, track frame, left (N)
-    flange_y_r: float  # right (N)
+    def __init__(
+        self,
+        gx_l: float,
+        gx_r: float,
+        gy: float,
+        gsp_l: float,
+        gsp_r: float,
+        fx_l: float,
+        fx_r: float,
+        fy_l: float,
+        fy_r: float,
+        mz_l: float,
+        mz_r: float,
+        FX_l: float,
+        FX_r: float,
+        FY_l: float,
+        FY_r: float,
+        n_l: float,
+        n_r: float,
+        mu_l: float,
+        mu_r: float,
+        w_l: float,
+        w_r: float,
+        q_l: float,
+        q_r: float,
+        r_l: float,
+        r_r: float,
+        load_l: float,
+        load_r: float,
+        flange_l: float,
+        flange_r: float,
+        flange_y_l: float,
+        flange_y_r: float,
+    ) -> None:
+        self.gx_l = gx_l  # longitudinal creepage, left (-)
+        self.gx_r = gx_r  # longitudinal creepage, right (-)
+        self.gy = gy  # lateral creepage (-)
+        self.gsp_l = gsp_l  # spin creepage, left (1/m)
+        self.gsp_r = gsp_r  # spin creepage, right (1/m)
+        self.fx_l = fx_l  # longitudinal creep force, wheelset frame, left (N)
+        self.fx_r = fx_r  # right (N)
+        self.fy_l = fy_l  # lateral creep force in the contact plane, left (N)
+        self.fy_r = fy_r  # right (N)
+        self.mz_l = mz_l  # spin moment, left (N m)
+        self.mz_r = mz_r  # right (N m)
+        self.FX_l = FX_l  # longitudinal force, track frame, left (N)
+        self.FX_r = FX_r  # right (N)
+        self.FY_l = FY_l  # lateral creep force, track frame, left (N)
+        self.FY_r = FY_r  # right (N)
+        self.n_l = n_l  # tread normal force, left (N)
+        self.n_r = n_r  # right (N)
+        self.mu_l = mu_l  # available adhesion at the slip speed, left (-)
+        self.mu_r = mu_r  # right (-)
+        self.w_l = w_l  # slip speed, left (m/s)
+        self.w_r = w_r  # right (m/s)
+        self.q_l = q_l  # saturation factor F_sat/F_lin, left (-)
+        self.q_r = q_r  # right (-)
+        self.r_l = r_l  # rolling radius, left (m)
+        self.r_r = r_r  # right (m)
+        self.load_l = load_l  # wheel load Q, tread and flange, left (N)
+        self.load_r = load_r  # right (N)
+        self.flange_l = flange_l  # flange normal force, left (N)
+        self.flange_r = flange_r  # right (N)
+        self.flange_y_l = flange_y_l  # flange force on the wheel, lateral, track frame, left (N)
+        self.flange_y_r = flange_y_r  # right (N)
 
 
 @dataclass

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -175,6 +176,15 @@ def stored_rows(spec: SweepSpec, store: CaseStore, job: Job = IN_PROCESS) -> lis
     return [row_of(case, key, s) for case, key in pairs if (s := store.load(key)) is not None]
 
 
+@dataclass(frozen=True)
+class Part:
+    """Cases that run one job, with the store of their results."""
+
+    spec: SweepSpec
+    store: CaseStore
+    job: Job = IN_PROCESS
+
+
 def execute(
     spec: SweepSpec,
     store: CaseStore,
@@ -189,42 +199,70 @@ def execute(
     already; cases of the same key, the same scenario, run once). KeyboardInterrupt (SIGINT,
     or SIGTERM: both mapped to it) stops the sweep; what had finished is stored. job: what
     each case runs (GRAPH: through the ROS node graph), stored under keys of its own."""
-    rows: dict[int, dict[str, Any]] = {}
-    pending: dict[str, list[Case]] = {}  # key: the cases it answers
-    for case, key in zip(spec.cases, case_keys(spec, job), strict=True):
-        stored = store.load(key)
-        if stored is not None:
-            rows[case.index] = row_of(case, key, stored)
-        else:
-            pending.setdefault(key, []).append(case)
-    failed = sum(1 for row in rows.values() if row.get("error"))
+    (rows,), computed = execute_parts(
+        (Part(spec, store, job),),
+        scheduler=scheduler,
+        workers=workers,
+        serial=serial,
+        progress=progress,
+    )
+    return rows, computed
 
-    def finished(key: str, computed: Mapping[str, Any]) -> None:
+
+def execute_parts(
+    parts: Sequence[Part],
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+    progress: Progress | None = None,
+) -> tuple[list[list[dict[str, Any]]], int]:
+    """execute() for several parts at once, on one cluster: each part's rows, and the runs
+    computed now in all. The runs are queued in part order, and a part's runs start as soon as
+    a worker is free, not once the part before has finished; progress counts over all parts."""
+    rows: list[dict[int, dict[str, Any]]] = [{} for _ in parts]
+    pending: dict[str, tuple[int, str, list[Case]]] = {}  # run: its part, key and cases
+    for n, part in enumerate(parts):
+        for case, key in zip(part.spec.cases, case_keys(part.spec, part.job), strict=True):
+            stored = part.store.load(key)
+            if stored is not None:
+                rows[n][case.index] = row_of(case, key, stored)
+            else:
+                pending.setdefault(f"{n}-{key}", (n, key, []))[2].append(case)
+    failed = sum(1 for part_rows in rows for row in part_rows.values() if row.get("error"))
+
+    def finished(run: str, computed: Mapping[str, Any]) -> None:
         nonlocal failed
-        store.save(key, computed)
-        for case in pending[key]:
-            rows[case.index] = row_of(case, key, computed)
+        n, key, cases = pending[run]
+        parts[n].store.save(key, computed)
+        for case in cases:
+            rows[n][case.index] = row_of(case, key, computed)
             failed += bool(computed.get("error"))
         if progress is not None:
-            progress(len(rows), failed)
+            progress(sum(map(len, rows)), failed)
 
-    todo = [(cases[0], key) for key, cases in pending.items()]
+    todo = [
+        (run, cases[0].document, parts[n].job.compute) for run, (n, _, cases) in pending.items()
+    ]
     with _stop_signals_interrupt():
         if serial:
-            for case, key in todo:
-                finished(key, job.compute(case.document))
+            for run, document, compute in todo:
+                finished(run, compute(document))
         else:
-            _on_dask(todo, finished, scheduler, workers, job.compute)
-    return [rows[i] for i in sorted(rows)], len(todo)
+            _on_dask(todo, finished, scheduler, workers)
+    return [[part_rows[i] for i in sorted(part_rows)] for part_rows in rows], len(todo)
+
+
+Compute = Callable[[Mapping[str, Any]], dict[str, Any]]
 
 
 def _on_dask(
-    todo: Sequence[tuple[Case, str]],
+    todo: Sequence[tuple[str, Mapping[str, Any], Compute]],
     finished: Callable[[str, Mapping[str, Any]], None],
     scheduler: str | None,
     workers: int | None,
-    compute: Callable[[Mapping[str, Any]], dict[str, Any]],
 ) -> None:
+    """Every (run, document, compute) of todo on one cluster, queued in order."""
     from distributed import Client, as_completed  # noqa: PLC0415
 
     if not todo:
@@ -234,20 +272,24 @@ def _on_dask(
             client = stack.enter_context(embedded_cluster(workers or os.cpu_count() or 1))
         else:
             client = stack.enter_context(Client(scheduler, timeout="20s"))
-        by_key = {f"case-{key}": (case, key) for case, key in todo}
-        futures = client.map(
-            compute,
-            [case.document for case, _ in todo],
-            key=list(by_key),
-            pure=False,
-            retries=RETRIES,
-        )
+        futures = [  # one map per run of the same compute: a sweep's thousands at once
+            future
+            for compute, group in itertools.groupby(todo, key=lambda run: run[2])
+            for future in _mapped(client, compute, list(group))
+        ]
         try:
             for future in as_completed(futures):
-                _, key = by_key[future.key]
-                finished(key, _result(future))
+                finished(future.key.removeprefix("case-"), _result(future))
         finally:
             client.cancel(futures)
+
+
+def _mapped(
+    client: Any, compute: Compute, todo: Sequence[tuple[str, Mapping[str, Any], Compute]]
+) -> list[Any]:
+    keys = [f"case-{run}" for run, _, _ in todo]
+    documents = [document for _, document, _ in todo]
+    return list(client.map(compute, documents, key=keys, pure=False, retries=RETRIES))
 
 
 @contextlib.contextmanager

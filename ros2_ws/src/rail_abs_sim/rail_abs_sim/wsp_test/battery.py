@@ -23,9 +23,18 @@ from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import check_truth_access
 from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import check_plugin
+from rail_abs_controller.plugins.oracle import CONDITIONING
 from rail_abs_sim.model.errors import ModelError
 from rail_abs_sim.model.scenario import scenario_document, scenario_from_mapping
-from rail_abs_sim.sweep.engine import CaseStore, Job, Progress, execute, run_case, run_case_graph
+from rail_abs_sim.sweep.engine import (
+    CaseStore,
+    Job,
+    Part,
+    Progress,
+    execute_parts,
+    run_case,
+    run_case_graph,
+)
 from rail_abs_sim.sweep.spec import Case, SweepSpec
 from rail_abs_sim.wsp_test.figures import FIGURE, case_figure
 from rail_abs_sim.wsp_test.programme import (
@@ -116,17 +125,7 @@ def battery_spec(programme: Programme, controller: ControllerUnderTest) -> Sweep
     cases: list[Case] = []
     for case in programme.cases:
         for role, name, section in runs:
-            document = copy.deepcopy(dict(case.document))
-            document["controller"] = section
-            if role != TESTED:  # a perfect WSP never fails and reads the truth, not sensors
-                document.pop("controller_failure", None)
-                document["sensors"] = {**document["sensors"], "faults": []}
-            try:
-                document = scenario_document(scenario_from_mapping(document))
-            except ModelError as err:
-                raise ProgrammeError(
-                    f"case {case.name}", role, f"a valid scenario ({err})"
-                ) from None
+            document = _run_document(case, role, section)
             factors = {"programme_case": case.name, "role": role}
             cases.append(Case(len(cases), factors, name, None, document))
     names = tuple(case.name for case in programme.cases)
@@ -135,6 +134,27 @@ def battery_spec(programme: Programme, controller: ControllerUnderTest) -> Sweep
     return SweepSpec(
         programme.name, programme.path, matrix, (controller.name, ORACLE), tuple(cases)
     )
+
+
+def _run_document(case: ProgrammeCase, role: str, section: dict[str, Any] | None) -> dict[str, Any]:
+    """The scenario of the case's run in this role, checked; a ProgrammeError where invalid.
+    An oracle's run of a case where no zone is cleaned drops the conditioning parameters, which
+    act nowhere there: it is then the same scenario as the strategy without them, run once."""
+    document = copy.deepcopy(dict(case.document))
+    document["controller"] = section
+    if role != TESTED:  # a perfect WSP never fails and reads the truth, not sensors
+        document.pop("controller_failure", None)
+        document["sensors"] = {**document["sensors"], "faults": []}
+    try:
+        scenario = scenario_from_mapping(document)
+    except ModelError as err:
+        raise ProgrammeError(f"case {case.name}", role, f"a valid scenario ({err})") from None
+    if role != TESTED and not any(zone.cleaning for zone in scenario.contamination):
+        assert section is not None
+        params = {k: v for k, v in section["params"].items() if k not in CONDITIONING}
+        document["controller"] = {**section, "params": params}
+        scenario = scenario_from_mapping(document)
+    return scenario_document(scenario)
 
 
 def _checked(controller: ControllerUnderTest, n_axles: int) -> dict[str, Any] | None:
@@ -208,21 +228,15 @@ def _rows(
     serial: bool,
     progress: Progress | None,
 ) -> tuple[list[dict[str, Any]], int]:
-    """Every run's row: the oracle's always in process, into stores[1], then the tested ones by
-    job, into stores[0]."""
+    """Every run's row: the oracle's always in process, into stores[1], and the tested ones by
+    job, into stores[0], on one cluster."""
     store, reference_store = stores
-    options: dict[str, Any] = {"scheduler": scheduler, "workers": workers, "serial": serial}
     (oracle, oracle_job), (tested, tested_job) = battery_parts(spec, job)
-    oracle_rows, n_oracle = execute(oracle, reference_store, job=oracle_job,
-                                    progress=progress, **options)  # fmt: skip
-
-    def after_the_oracle(done: int, failed: int) -> None:
-        if progress is not None:
-            progress(len(oracle.cases) + done, failed)
-
-    tested_rows, n_tested = execute(tested, store, job=tested_job,
-                                    progress=after_the_oracle, **options)  # fmt: skip
-    return oracle_rows + tested_rows, n_oracle + n_tested
+    parts = (Part(oracle, reference_store, oracle_job), Part(tested, store, tested_job))
+    (oracle_rows, tested_rows), computed = execute_parts(
+        parts, scheduler=scheduler, workers=workers, serial=serial, progress=progress
+    )
+    return oracle_rows + tested_rows, computed
 
 
 def battery_parts(
