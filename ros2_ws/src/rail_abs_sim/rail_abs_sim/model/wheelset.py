@@ -34,7 +34,7 @@ FLANGE_SLIDE = 0.01  # slide speed at which the flange friction is fully develop
 class WheelsetForces:
     """Everything the contact model gives for one wheelset at one state. A plain class with its
     own __init__: the compiled model builds eight per sub-step on the coach, and the __init__ a
-    dataclass or a NamedTuple generates stays interpreted (7 % of a run)."""
+    dataclass or a NamedTuple generates stays interpreted (5 % of a run's samples)."""
 
     def __init__(
         self,
