@@ -366,8 +366,8 @@ class Plant:
         self.angle = [0.0] * n  # each axle's angle turned since the start (rad)
         self._ahead = False  # the coming period is integrated, its valve command still owed
         self._truth: TruthSample | None = None  # truth() of the present step, once built
-        # each wheel's (condition, peak coefficient, its creepage) at the present t_k, once
-        # found: the truth's available adhesion and the oracle's caps read the same
+        # each wheel's (condition, mu0, peak coefficient, its creepage) at the present t_k,
+        # once found (_wheel_peak): the truth's available adhesion and the oracle's caps share it
         self._peaks: dict[int, tuple[AdhesionCondition, float, float, float]] = {}
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
