@@ -32,7 +32,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from rail_abs_controller.plugins.bang_bang import BangBang
-from rail_abs_sim.model.plant import Plant, rhs
+from rail_abs_sim.model.dynamics import rhs
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import Scenario, load_scenario
 from rail_abs_sim.model.simulate import controller_input, load_controller, run
 

@@ -2,8 +2,9 @@
 
 The ros-python-wheels builds bake `/opt/python/cp311-cp311/...` into
 INTERFACE_INCLUDE_DIRECTORIES, and CMake refuses to generate when those paths do not exist
-(see shared/design/stack.md). This rewrites them, inside the given virtual environment only, to
-this interpreter's include directory and numpy's. Idempotent: a second run changes nothing.
+("Imported target ... includes non-existent path"). This rewrites them, inside the given virtual
+environment only, to this interpreter's include directory and numpy's. Idempotent: a second run
+changes nothing.
 """
 
 from __future__ import annotations

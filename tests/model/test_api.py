@@ -12,8 +12,9 @@ import pytest
 
 from rail_abs_controller.api import Controller, ControllerInput, ControllerOutput, ParamSpec
 from rail_abs_sim.model.errors import InputError, ScenarioError, StateError
+from rail_abs_sim.model.outputs import BrakeSample, TruthSample
 from rail_abs_sim.model.params import load_params, preset
-from rail_abs_sim.model.plant import BrakeSample, Plant, TruthSample
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel, SensorParams
 from rail_abs_sim.model.simulate import load_controller, run

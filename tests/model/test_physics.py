@@ -10,8 +10,9 @@ import pytest
 from rail_abs_sim.model import brake, contact, creepage, lateral, normal
 from rail_abs_sim.model.adhesion import CONDITIONS, AdhesionMap, Patch
 from rail_abs_sim.model.params import VehicleParams, preset
-from rail_abs_sim.model.plant import Plant, wheelset_forces
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.track import Segment, Track, cant_from_mm
+from rail_abs_sim.model.wheelset import wheelset_forces
 
 from .conftest import make_scenario
 

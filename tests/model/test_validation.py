@@ -1,4 +1,4 @@
-"""Tier 3: validation cases V1-V7 of model.md section 11, with its tolerances."""
+"""Tier 3: validation cases V1-V7 of docs/model.md section 12, with its tolerances."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ from scipy.optimize import fsolve
 
 from rail_abs_controller.plugins.bang_bang import BangBang
 from rail_abs_sim.model import lateral
+from rail_abs_sim.model.dynamics import ModelContext, rhs
 from rail_abs_sim.model.params import preset
-from rail_abs_sim.model.plant import ModelContext, Plant, rhs
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.simulate import controller_input, run
 from rail_abs_sim.model.track import Segment, Track

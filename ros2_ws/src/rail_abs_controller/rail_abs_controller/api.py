@@ -89,6 +89,16 @@ class ControllerOutput:
     sensor_fault: tuple[bool, ...] = ()
 
 
+def fail_safe(inp: ControllerInput) -> ControllerOutput:
+    """The driver's demand on every axle, the WSP out of the loop: the answer of a failed unit,
+    or of a controller whose answer is refused (the host's fallback), in the graph and in
+    process alike."""
+    n = len(inp.slip_resultant)
+    return ControllerOutput(
+        (inp.demand_pressure,) * n, (MODE_APPLY,) * n, inp.slip_resultant, False
+    )
+
+
 class Controller(ABC):
     """Base of every controller plugin. Subclasses set NAME and PARAMETERS and define step()."""
 

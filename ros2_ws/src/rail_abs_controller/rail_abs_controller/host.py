@@ -37,12 +37,12 @@ from rclpy.node import Node
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import (
-    MODE_APPLY,
     OPTIONAL_INPUTS,
     Controller,
     ControllerInput,
     ControllerOutput,
     check_truth_access,
+    fail_safe,
     failure_detail,
 )
 from rail_abs_controller.cdr import FieldReader
@@ -356,17 +356,8 @@ def check_plugin(cls: type[Controller], params: dict[str, float], n_axles: int =
 
 
 def fallback(inp: ControllerInput, fault: int, detail: str) -> Answer:
-    """The driver's demand on every axle, in place of the plugin's answer."""
-    n_axles = len(inp.slip_resultant)
-    return Answer(
-        [float(inp.demand_pressure)] * n_axles,
-        [MODE_APPLY] * n_axles,
-        [float(x) for x in inp.slip_resultant],
-        False,
-        fault,
-        detail,
-        [],
-    )
+    """The driver's demand on every axle (api.fail_safe), in place of the plugin's answer."""
+    return checked_answer(fail_safe(inp))._replace(fault=fault, detail=detail)
 
 
 def _command_message(state: StateView, pressure: list[float], mode: list[int]) -> BrakeCommand:

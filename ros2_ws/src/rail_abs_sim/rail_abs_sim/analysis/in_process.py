@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from rail_abs_controller.api import FAULT_FAILED, failure_detail
+from rail_abs_controller.api import FAULT_FAILED, fail_safe, failure_detail
 
 from ..bag.reader import BagData, TopicSeries
 from ..model.plant import Plant
@@ -28,7 +28,6 @@ from ..model.simulate import (
     FROM_SCENARIO,
     RunResult,
     controller_view,
-    fail_safe,
     resolve_controller,
     run,
     unit_failed,

@@ -1,9 +1,9 @@
-"""Named adhesion conditions and where and when they apply (model.md section 4).
+"""Named adhesion conditions and where and when they apply (docs/model.md section 4).
 
 Each condition holds Polach's parameters (Wear 258 (2005) 992-1000): mu0, the reduction factors kA
 (area of adhesion) and kS (area of slip), and the falling-friction law
     mu(w) = mu0 * ((1 - A) * exp(-B * w) + A),   w = slip speed (m/s).
-The dry and wet sets are Polach 2005's dry- and wet-rail sets as model.md quotes them; Open Rails
+The dry and wet sets are Polach 2005's dry- and wet-rail sets (docs/model.md section 4); Open Rails
 (Axle.cs, PolachCalculator) interpolates A, B, kA, kS linearly in mu0 exactly through them,
 clipped at the wet values below mu0 = 0.3, which gives the shape of the ``low`` and ``paper`` sets.
 Their mu0 values are an assumption (low) and a tuned value (paper); see docs/model.md section 4.

@@ -104,3 +104,14 @@ class DeadTime:
             return command
         self._line.append(command)
         return self._line.popleft()
+
+
+def valve_groups(p: VehicleParams) -> tuple[tuple[int, ...], ...] | None:
+    """The axles each valve serves; None for one pressure-following valve per axle, whose
+    target is the command itself."""
+    k = p.axles_per_bogie
+    if p.valve_group == "bogie":
+        return tuple(tuple(range(j * k, (j + 1) * k)) for j in range(p.n_bogies))
+    if p.valve_type == "pressure":
+        return None
+    return tuple((i,) for i in range(p.n_axles))

@@ -1,4 +1,4 @@
-"""Creep forces at one contact (eqs 9-12 and 15-19, model.md section 4).
+"""Creep forces at one contact (eqs 9-12 and 15-19, docs/model.md section 4).
 
 Kalker's linear theory in Garg & Dukkipati notation gives the force on the wheel, opposing the
 creepage:  Fx = -f11 gx,  Fy = -f22 gy - f23 gsp,  Mz = f23 gy - f33 gsp.

@@ -1,7 +1,7 @@
-"""Rolling radii and creepages of the two wheels of one wheelset (eqs 1-6, model.md section 3).
+"""Rolling radii and creepages of the two wheels of one wheelset (eqs 1-6, docs/model.md section 3).
 
-Small-angle forms with sec(delta) ~ 1 and no roll degree of freedom (beta_dot = 0). Constant
-contact angles delta_l = delta_r = delta0 (a simplification model.md allows). omega is the total
+Small-angle forms with sec(delta) ~ 1 and no roll degree of freedom (beta_dot = 0). Constant contact
+angles delta_l = delta_r = delta0 (a simplification, docs/model.md section 3). omega is the total
 spin speed, the paper's Omega + theta_dot. Creepages are positive in braking; a locked wheel has
 creepage_x = 1.
 
@@ -26,7 +26,7 @@ class SlipVelocities(NamedTuple):
 
 
 def rolling_radii(r0: float, conicity: float, y: float) -> tuple[float, float]:
-    """r_l = r0 + lambda y, r_r = r0 - lambda y (model.md section 3)."""
+    """r_l = r0 + lambda y, r_r = r0 - lambda y (docs/model.md section 3)."""
     return r0 + conicity * y, r0 - conicity * y
 
 

@@ -1,4 +1,4 @@
-"""Lateral and yaw dynamics of the wheelset (eqs 7-8, model.md section 8), in two forms.
+"""Lateral and yaw dynamics of the wheelset (eqs 7-8, docs/model.md section 8), in two forms.
 
 Force-based form (used in simulation), track frame, y left, psi from the track tangent:
   m  y_dd  = F_rail - k_y (y - y_ref) - c_y y_d + m_axle (g phi0 sgn(kappa) - V^2 kappa)

@@ -1,4 +1,4 @@
-"""Quasi-static wheel normal forces (eqs 13-14 reduced, model.md section 5).
+"""Quasi-static wheel normal forces (eqs 13-14 reduced, docs/model.md section 5).
 
 The paper's expressions include the roll and vertical inertia of the wheelset; here they are
 reduced to a quasi-static vertical and roll balance about the rail-level centre point:

@@ -1,7 +1,7 @@
 """Vehicle parameters: one frozen dataclass, validated on construction, with the presets.
 
 Presets:
-- ``paper``: Table 1 of Turabimana et al. (2020) read as in model.md section 4 (f11 7.44e6 N
+- ``paper``: Table 1 of Turabimana et al. (2020) read as in docs/model.md section 4 (f11 7.44e6 N
   longitudinal, f22 6.79e6 N lateral, f23 13.7e3 N m, f33 3120 N m^2). The table's 2.563e6 N has no
   consistent role; it is kept in ``f_table_unassigned`` for traceability and not used. Brake and
   actuator data are not in the paper: they are assumptions, see docs/model.md section 7.

@@ -20,10 +20,9 @@ import numpy as np
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import (
-    MODE_APPLY,
     ControllerInput,
-    ControllerOutput,
     check_truth_access,
+    fail_safe,
     measured_only,
 )
 from rail_abs_controller.errors import PluginNotFoundError
@@ -110,14 +109,6 @@ def unit_failed(scenario: Scenario, t: float) -> bool:
     """The controller unit has failed by t (the scenario's controller_failure)."""
     failure = scenario.controller_failure_time
     return failure is not None and t >= failure
-
-
-def fail_safe(inp: ControllerInput) -> ControllerOutput:
-    """A failed unit's answer: the driver's demand on every axle (the host's fallback)."""
-    n = len(inp.slip_resultant)
-    return ControllerOutput(
-        (inp.demand_pressure,) * n, (MODE_APPLY,) * n, inp.slip_resultant, False
-    )
 
 
 def peak_hold(controller: Any) -> OracleParams | None:

@@ -1,11 +1,10 @@
 """Track geometry along the centreline: straight, clothoid transition and circular curve.
 
-Signed curvature kappa = 1/R is positive for a left-hand curve (model.md section 1); the paper's
-curve is kappa = -1/300 1/m. Cant phi0 >= 0 raises the outer rail; which rail is outer follows the
-sign of kappa. Gradient theta is positive uphill. In a clothoid, curvature and cant vary linearly
-with s from the previous segment's end values; gradient is constant per segment. Beyond the last
-segment the last segment's end values continue.
-"""
+Signed curvature kappa = 1/R is positive for a left-hand curve (docs/model.md section 1); the
+paper's curve is kappa = -1/300 1/m. Cant phi0 >= 0 raises the outer rail; which rail is outer
+follows the sign of kappa. Gradient theta is positive uphill. In a clothoid, curvature and cant vary
+linearly with s from the previous segment's end values; gradient is constant per segment. Beyond the
+last segment the last segment's end values continue."""
 
 from __future__ import annotations
 

@@ -61,7 +61,8 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 from rail_abs_sim import topics
-from rail_abs_sim.model.plant import Plant, PlantOutput, TruthSample
+from rail_abs_sim.model.outputs import PlantOutput, TruthSample
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample
 from rail_abs_sim.nodes.foreign import CHECK_PERIOD, foreign_publishers
