@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from rail_abs_controller.entry import NODE_LOG_ENV
 from rail_abs_sim.analysis.synthetic import write_synthetic_bag
 from rail_abs_sim.bag import read_bag
 from support.graph_run import SCENARIOS, fifo_or_skip
@@ -157,11 +158,17 @@ def test_a_stop_signal_while_the_executor_starts_exits_0(sig):
     assert "Traceback" not in stderr
 
 
-def test_a_node_whose_teardown_hangs_still_exits_and_says_where():
+@pytest.mark.parametrize("into", ["stderr", "log"])
+def test_a_node_whose_teardown_hangs_still_exits_and_says_where(into, tmp_path):
     """run_node bounds the teardown (ros.stop_within): a node stuck there after its stop signal
-    exits with status 1 once its stop grace has passed, its threads' stacks on stderr. So no
-    node outlives a runner that died, whatever holds its teardown."""
-    process = start_slow_node(0.0, "hang", "2.0")
+    exits with status 1 once its stop grace has passed, with its threads' stacks. So no node
+    outlives a runner that died, whatever holds its teardown. The stacks go to stderr, or, where
+    the runner names the node's log (NODE_LOG_ENV), to the end of that log, which a dead
+    runner's pipe would have lost."""
+    log = tmp_path / "node.log"
+    log.write_text("the runner's lines\n")
+    named = {NODE_LOG_ENV: str(log)} if into == "log" else {}
+    process = start_slow_node(0.0, "hang", "2.0", env=named)
     assert process.stdout is not None
     while (line := process.stdout.readline()) and "constructed" not in line:
         pass
@@ -170,15 +177,21 @@ def test_a_node_whose_teardown_hangs_still_exits_and_says_where():
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 1, stderr
     assert "tearing down" in stderr
-    assert "Timeout (0:00:02)!" in stderr  # faulthandler's dump, the stuck frame named
-    assert "in destroy_node" in stderr
+    dump = stderr if into == "stderr" else log.read_text()
+    assert "Timeout (0:00:02)!" in dump, stderr  # faulthandler's dump, the stuck frame named
+    assert "in destroy_node" in dump
+    if into == "log":
+        assert dump.startswith("the runner's lines\n")  # appended
+        assert "Timeout (" not in stderr
 
 
-def start_slow_node(delay: float, *extra: str) -> subprocess.Popen[str]:
+def start_slow_node(
+    delay: float, *extra: str, env: dict[str, str] | None = None
+) -> subprocess.Popen[str]:
     script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
     return subprocess.Popen(
         [sys.executable, str(script), str(delay), *extra],
-        env=isolated_env(),
+        env={**isolated_env(), **(env or {})},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

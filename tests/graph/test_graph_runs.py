@@ -10,6 +10,7 @@ import json
 import re
 import signal
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -357,3 +358,7 @@ def test_no_node_outlives_a_killed_runner(tmp_path):
         time.sleep(0.1)
     assert not alive, f"nodes outlived the runner: {alive}"
     assert not read_bag(out / "bag").partial  # the recorder closed its bag on the SIGINT
+    for name in pids:  # a node that needed its bound says where its teardown hung
+        log = (out / "logs" / f"{name}.log").read_text(errors="replace")
+        if "Timeout (" in log:
+            warnings.warn(f"{name}'s teardown hung; its stacks:\n{log}", stacklevel=1)

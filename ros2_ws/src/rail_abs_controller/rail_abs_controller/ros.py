@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import faulthandler
 import math
+import os
 import signal
 import struct
 import sys
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from contextlib import contextmanager, suppress
-from typing import Any
+from typing import Any, TextIO
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -28,6 +29,7 @@ from rclpy.signals import (
 )
 
 from rail_abs_controller.cdr import FixedLayout
+from rail_abs_controller.entry import NODE_LOG_ENV
 from rail_abs_controller.errors import CdrLayoutError
 from rail_abs_controller.scheduling import use_fifo_scheduling
 
@@ -53,9 +55,10 @@ LATCHED_QOS = QoSProfile(
 # (use_sim_time) accepts as well.
 TOPIC_QOS: dict[str, QoSProfile] = {"rail/brake/demand": LATCHED_QOS}
 # Wall time a node has, from the end of its body, to tear down and exit (s). Past it, its
-# threads' stacks go to stderr and it exits with status 1 (stop_within). Longer than the
-# runner's own bound (rail_abs_sim.graph.STOP_TIMEOUT, 20 s, then a dump and SIGKILL), which
-# comes first while the runner lives; this one holds where nobody is left to kill the node.
+# threads' stacks go to its log (stop_dump_file) and it exits with status 1 (stop_within).
+# Longer than the runner's own bound (rail_abs_sim.graph.STOP_TIMEOUT, 20 s, then a dump and
+# SIGKILL), which comes first while the runner lives; this one holds where nobody is left to
+# kill the node.
 STOP_GRACE = 25.0
 
 
@@ -170,13 +173,27 @@ def run_node(
 
 def stop_within(seconds: float) -> None:
     """Bound the rest of the process's life: after `seconds` of wall time, faulthandler's own
-    thread writes every thread's stack to stderr and exits the process with status 1, even
-    where the main thread is stuck in C code holding the GIL.
+    thread writes every thread's stack to the node's log (stop_dump_file) and exits the process
+    with status 1, even where the main thread is stuck in C code holding the GIL.
 
     A node whose runner was killed gets SIGINT from the kernel (setpriv --pdeathsig), and has
     no runner left to kill it if its teardown hangs in rclpy or DDS: a CI run found such a
-    controller alive 30 s after its runner had died, its log already closed."""
-    faulthandler.dump_traceback_later(seconds, exit=True)
+    controller alive 30 s after its runner had died, its output no longer read."""
+    faulthandler.dump_traceback_later(seconds, exit=True, file=stop_dump_file())
+
+
+def stop_dump_file() -> TextIO:
+    """The node's log, opened to append, where the runner names it (entry.NODE_LOG_ENV): the
+    dump is kept even when the runner has died and nobody reads the node's output any more.
+    stderr otherwise (ros2 run, ros2 launch), or where the log cannot be opened (said there)."""
+    path = os.environ.get(NODE_LOG_ENV)
+    if not path:
+        return sys.stderr
+    try:
+        return open(path, "a")  # held by faulthandler until the process ends
+    except OSError as exc:
+        _say(f"cannot append to {path} ({exc}): a stop dump goes to stderr")
+        return sys.stderr
 
 
 def start_executor(

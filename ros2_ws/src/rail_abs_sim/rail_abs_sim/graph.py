@@ -29,6 +29,7 @@ from ament_index_python.packages import (
     get_package_share_directory,
 )
 
+from rail_abs_controller.entry import AT_GATE, NODE_LOG_ENV, START_GATE
 from rail_abs_sim.domain import DomainError, claimed_domain
 
 STOP_TIMEOUT = 20.0  # wall time a node gets to exit after SIGINT (s)
@@ -38,8 +39,6 @@ SOURCES = ("plant", "player")  # the nodes a run's messages start from
 DDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # read by Fast DDS 2.x, Jazzy's
 PROGRESS_PREFIX = "progress:"
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-START_GATE = "RAIL_ABS_START_GATE"  # set: a node waits for its domain id on stdin (entry.py)
-AT_GATE = "rail-abs: imported, at the start gate"  # a node's line there (entry.AT_GATE)
 RUN_OVER = " run over: "  # in the plant's log line at the end of the run
 # util-linux's setpriv makes the kernel send the node SIGINT when the runner dies, even by
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
@@ -70,7 +69,9 @@ class NodeProcess:
 
     def start(self, env: dict[str, str], on_line: Any = None) -> None:
         self.log.parent.mkdir(parents=True, exist_ok=True)
-        log = self.log.open("w")
+        self.log.write_text("")
+        log = self.log.open("a")  # appended to by the node itself too (NODE_LOG_ENV)
+        env = {**env, NODE_LOG_ENV: str(self.log)}
         self.process = start_with_stop_signals_blocked(self.argv, env, gated=START_GATE in env)
 
         def watch(line: str) -> None:
