@@ -23,12 +23,10 @@ from __future__ import annotations
 import math
 import sys
 import time
-from array import array
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
-from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -57,7 +55,6 @@ from rail_abs_msgs.msg import (
     BrakeStatus,
     ControlTiming,
     SimStatus,
-    SupervisionEvent,
     TruthState,
 )
 from rail_abs_sim import topics
@@ -66,14 +63,18 @@ from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import AxleSpeedSample
 from rail_abs_sim.nodes.foreign import CHECK_PERIOD, foreign_publishers
+from rail_abs_sim.nodes.plant_messages import (
+    COMMAND_FIELDS,
+    BrakeFields,
+    CommandView,
+    TimingFields,
+    sensors_message,
+    stamp_at,
+    truth_message,
+)
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 DELIVERY_TIMEOUT = 10.0  # longest wait of an interrupted plant for its readers (s)
-# TruthSample's fields are named like TruthState's (the annotations do not tell: mypyc evaluates
-# them, CPython keeps them as strings)
-_TRUTH_KINDS = TruthState.get_fields_and_field_types()
-_TRUTH_ARRAYS = tuple(name for name, kind in _TRUTH_KINDS.items() if kind == "sequence<double>")
-_TRUTH_SCALARS = tuple(name for name, kind in _TRUTH_KINDS.items() if kind == "double")
 
 
 @dataclass(frozen=True)
@@ -175,7 +176,7 @@ class PlantNode(Node):
         self.dt_ns = round(self.scenario.dt * 1e9)
         self.exit_code = 0
         self._commands: dict[int, CommandView] = {}
-        self._command_reader = FieldReader(BrakeCommand, _COMMAND_FIELDS)
+        self._command_reader = FieldReader(BrakeCommand, COMMAND_FIELDS)
         self._demands: dict[int, BrakeDemand] = {}
         self._valve: ValveState | None = None
         self._demand: BrakeDemand | None = None  # the demand in force
@@ -247,9 +248,11 @@ class PlantNode(Node):
         first: the driver answers it at once, the controller joins the rest with it by stamp."""
         t_ns = step * self.dt_ns  # messages, and their stamps, are built only when not packed
         self._sent_wall[step] = time.monotonic()
-        self._publish_packed(topics.TRUTH, t_ns, truth, lambda: truth_message(truth, _stamp(t_ns)))
         self._publish_packed(
-            topics.SENSORS, t_ns, sensors, lambda: sensors_message(sensors, _stamp(t_ns))
+            topics.TRUTH, t_ns, truth, lambda: truth_message(truth, stamp_at(t_ns))
+        )
+        self._publish_packed(
+            topics.SENSORS, t_ns, sensors, lambda: sensors_message(sensors, stamp_at(t_ns))
         )
 
     def publish_outputs(self, out: PlantOutput, demand_pressure: float, state_sent: bool) -> None:
@@ -258,7 +261,7 @@ class PlantNode(Node):
             self.publish_state(out.k, out.truth, out.sensors)
         t_ns = out.k * self.dt_ns
         self._publish_brake(out, t_ns, demand_pressure)
-        self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=_stamp(t_ns)))
+        self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=stamp_at(t_ns)))
         self._last_step = out.k
 
     def _publish_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> None:
@@ -267,7 +270,7 @@ class PlantNode(Node):
         valve = self._valve
         n = self.model.n_axles
         counters = self.supervisor.counters
-        fields = _BrakeFields(
+        fields = BrakeFields(
             demand_pressure=float(demand_pressure),
             pressure=out.brake.pressure,
             pressure_command=out.brake.pressure_command,
@@ -283,15 +286,15 @@ class PlantNode(Node):
             valve_type=out.brake.valve_type,
         )
         if fields.events:
-            self._publish(topics.BRAKE_STATUS, fields.message(_stamp(t_ns)))
+            self._publish(topics.BRAKE_STATUS, fields.message(stamp_at(t_ns)))
         else:
             self._publish_packed(
-                topics.BRAKE_STATUS, t_ns, fields, lambda: fields.message(_stamp(t_ns))
+                topics.BRAKE_STATUS, t_ns, fields, lambda: fields.message(stamp_at(t_ns))
             )
 
     def publish_status(self, step: int, phase: int, end_reason: int, detail: str) -> None:
         msg = SimStatus()
-        msg.header.stamp = _stamp(step * self.dt_ns)
+        msg.header.stamp = stamp_at(step * self.dt_ns)
         msg.phase = phase
         msg.end_reason = end_reason
         msg.detail = detail
@@ -302,10 +305,10 @@ class PlantNode(Node):
         self._pubs[topics.SIM_STATUS].publish(msg)
 
     def publish_timing(self, step: int, missed: bool) -> None:
-        timing = _Timing(step, float(self._latency.pop(step, math.nan)), missed)
+        timing = TimingFields(step, float(self._latency.pop(step, math.nan)), missed)
         self._sent_wall.pop(step, None)  # unanswered steps leave nothing behind
         t_ns = step * self.dt_ns
-        self._publish_packed(topics.TIMING, t_ns, timing, lambda: timing.message(_stamp(t_ns)))
+        self._publish_packed(topics.TIMING, t_ns, timing, lambda: timing.message(stamp_at(t_ns)))
 
     # ---------------------------------------------------------------- the step loop
 
@@ -319,7 +322,8 @@ class PlantNode(Node):
             return True
         known = [k for k in self._demands if k < out.k]
         demand = self._demands[max(known)] if known else self._demand
-        return demand is not None and demand_holds(demand, _stamp(out.k * self.dt_ns), out.truth.s)
+        at = stamp_at(out.k * self.dt_ns)
+        return demand is not None and demand_holds(demand, at, out.truth.s)
 
     def valve_for(
         self, step: int, t: float, demand_pressure: float
@@ -572,112 +576,6 @@ class PlantNode(Node):
         self.publish_status(self.model.k, SimStatus.PHASE_FINISHED, SimStatus.END_FAULT, detail)
         self._last_step = None
         self.exit_code = 1
-
-
-class CommandView(NamedTuple):
-    """The BrakeCommand fields the plant reads, straight from the message's CDR bytes
-    (rail_abs_controller.cdr.FieldReader: 1.4 us in process, where rclpy's deserialisation took
-    12 us, on the path from the command to the next state)."""
-
-    answers_ns: int  # stamp of the state it answers (ns)
-    pressure: tuple[float, ...]  # valve command per axle (Pa)
-    mode: tuple[int, ...]  # valve mode per axle, BrakeCommand.MODE_* (-)
-
-
-_COMMAND_FIELDS = ("answers_stamp.sec", "answers_stamp.nanosec", "pressure", "mode")
-
-
-@dataclass(frozen=True)
-class _Timing:
-    """ControlTiming's fields after its header."""
-
-    step: int  # step index k (-)
-    latency: float  # wall time from publishing state k to its command (s); NaN if none came
-    deadline_miss: bool  # no command answering k came before step k + 1
-
-    def message(self, stamp: Any) -> ControlTiming:
-        msg = ControlTiming(step=self.step, latency=self.latency, deadline_miss=self.deadline_miss)
-        msg.header.stamp = stamp
-        return msg
-
-
-@dataclass(frozen=True)
-class _BrakeFields:
-    """BrakeStatus's fields after its header."""
-
-    demand_pressure: float  # (Pa)
-    pressure: tuple[float, ...]  # (Pa)
-    pressure_command: tuple[float, ...]  # (Pa)
-    torque: tuple[float, ...]  # (N m)
-    vent_time: tuple[float, ...]  # (s)
-    supervision: tuple[int, ...]  # BrakeStatus.SUPERVISION_* (-)
-    events: tuple[Any, ...]  # supervision events of this period
-    commands_rejected: int  # (-)
-    commands_clamped: int  # (-)
-    commands_stale: int  # (-)
-    valve_mode: tuple[int, ...]  # BrakeCommand.MODE_* (-)
-    air_used: tuple[float, ...]  # free air (L)
-    valve_type: int  # BrakeStatus.VALVE_* (-)
-
-    def message(self, stamp: Any) -> BrakeStatus:
-        msg = BrakeStatus()
-        msg.header.stamp = stamp
-        msg.header.frame_id = "track"
-        msg.demand_pressure = self.demand_pressure
-        msg.pressure = array("d", self.pressure)
-        msg.pressure_command = array("d", self.pressure_command)
-        msg.torque = array("d", self.torque)
-        msg.vent_time = array("d", self.vent_time)
-        msg.supervision = array("B", self.supervision)
-        msg.events = [event_message(e) for e in self.events]
-        msg.commands_rejected = self.commands_rejected
-        msg.commands_clamped = self.commands_clamped
-        msg.commands_stale = self.commands_stale
-        msg.valve_mode = array("B", self.valve_mode)
-        msg.air_used = array("d", self.air_used)
-        msg.valve_type = self.valve_type
-        return msg
-
-
-def truth_message(truth: TruthSample, stamp: Any) -> TruthState:
-    msg = TruthState()
-    msg.header.stamp = stamp
-    msg.header.frame_id = "track"
-    msg.step = truth.step
-    for name in _TRUTH_SCALARS:
-        setattr(msg, name, float(getattr(truth, name)))
-    for name in _TRUTH_ARRAYS:
-        setattr(msg, name, array("d", getattr(truth, name)))
-    msg.bogie = array("B", truth.bogie)
-    msg.sensor_fault = array("B", truth.sensor_fault)
-    return msg
-
-
-def sensors_message(sample: AxleSpeedSample, stamp: Any) -> AxleSpeed:
-    msg = AxleSpeed()
-    msg.header.stamp = stamp
-    msg.header.frame_id = "track"
-    msg.step = sample.step
-    msg.axle_speed = array("d", sample.axle_speed)
-    msg.valid = [bool(v) for v in sample.valid]
-    msg.has_ground_speed = bool(sample.has_ground_speed)
-    msg.ground_speed = float(sample.ground_speed)
-    msg.has_accelerometer = bool(sample.has_accelerometer)
-    msg.acceleration = float(sample.acceleration)
-    return msg
-
-
-def event_message(event: Any) -> SupervisionEvent:
-    msg = SupervisionEvent()
-    msg.kind = event.kind
-    msg.axle = event.axle
-    msg.value = float(event.value)
-    msg.detail = event.detail
-    return msg
-
-
-def _stamp(t_ns: int) -> Time:
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
 def main(args: Sequence[str] | None = None) -> int:
