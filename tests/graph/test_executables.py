@@ -191,7 +191,7 @@ def start_slow_node(
     script = Path(__file__).parents[1] / "support" / "slow_start_node.py"
     return subprocess.Popen(
         [sys.executable, str(script), str(delay), *extra],
-        env={**isolated_env(), **(env or {})},
+        env={**without(isolated_env(), NODE_LOG_ENV), **(env or {})},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -333,3 +333,8 @@ def test_recorder_closes_a_readable_bag_on_sigterm(tmp_path):
     assert process.returncode == 0, output
     assert "closed bag" in output
     assert read_bag(bag).message_count == 0
+
+
+def without(env: dict[str, str], name: str) -> dict[str, str]:
+    """env without one variable, whatever the test run inherited."""
+    return {key: value for key, value in env.items() if key != name}

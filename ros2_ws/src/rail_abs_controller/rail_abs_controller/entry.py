@@ -28,7 +28,7 @@ from collections.abc import Callable
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 START_GATE = "RAIL_ABS_START_GATE"  # set by the runner: wait for the domain id on stdin
 AT_GATE = "rail-abs: imported, at the start gate"  # the node's line when it waits there
-NODE_LOG_ENV = "RAIL_ABS_NODE_LOG"  # set by the runner: the node's log (ros.stop_dump_file)
+NODE_LOG_ENV = "RAIL_ABS_NODE_LOG"  # set by the runner: the node's log (ros.dump_file)
 
 
 def _interrupt(_signum: int, _frame: object) -> None:

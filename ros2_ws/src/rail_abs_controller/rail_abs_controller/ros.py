@@ -55,7 +55,7 @@ LATCHED_QOS = QoSProfile(
 # (use_sim_time) accepts as well.
 TOPIC_QOS: dict[str, QoSProfile] = {"rail/brake/demand": LATCHED_QOS}
 # Wall time a node has, from the end of its body, to tear down and exit (s). Past it, its
-# threads' stacks go to its log (stop_dump_file) and it exits with status 1 (stop_within).
+# threads' stacks go to its log (dump_file) and it exits with status 1 (stop_within).
 # Longer than the runner's own bound (rail_abs_sim.graph.STOP_TIMEOUT, 20 s, then a dump and
 # SIGKILL), which comes first while the runner lives; this one holds where nobody is left to
 # kill the node.
@@ -105,10 +105,11 @@ def ros_session(args: Sequence[str] | None) -> Iterator[None]:
     signal handlers: run_node installs them once the node's executor exists (start_executor).
     Until then SIGINT and SIGTERM raise KeyboardInterrupt.
 
-    SIGUSR1 dumps every thread's stack to stderr, so a node that hangs can say where; a fatal
-    signal (SIGSEGV, SIGABRT, ...) dumps them too, into the node's log."""
-    faulthandler.enable(all_threads=True)
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    SIGUSR1 dumps every thread's stack, so a node that hangs can say where; a fatal signal
+    (SIGSEGV, SIGABRT, ...) dumps them too. Both go to the node's log (dump_file)."""
+    dumps = dump_file()
+    faulthandler.enable(dumps, all_threads=True)
+    faulthandler.register(signal.SIGUSR1, dumps, all_threads=True)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     options = SignalHandlerOptions.NO
@@ -173,16 +174,16 @@ def run_node(
 
 def stop_within(seconds: float) -> None:
     """Bound the rest of the process's life: after `seconds` of wall time, faulthandler's own
-    thread writes every thread's stack to the node's log (stop_dump_file) and exits the process
+    thread writes every thread's stack to the node's log (dump_file) and exits the process
     with status 1, even where the main thread is stuck in C code holding the GIL.
 
     A node whose runner was killed gets SIGINT from the kernel (setpriv --pdeathsig), and has
     no runner left to kill it if its teardown hangs in rclpy or DDS: a CI run found such a
     controller alive 30 s after its runner had died, its output no longer read."""
-    faulthandler.dump_traceback_later(seconds, exit=True, file=stop_dump_file())
+    faulthandler.dump_traceback_later(seconds, exit=True, file=dump_file())
 
 
-def stop_dump_file() -> TextIO:
+def dump_file() -> TextIO:
     """The node's log, opened to append, where the runner names it (entry.NODE_LOG_ENV): the
     dump is kept even when the runner has died and nobody reads the node's output any more.
     stderr otherwise (ros2 run, ros2 launch), or where the log cannot be opened (said there)."""
@@ -192,7 +193,7 @@ def stop_dump_file() -> TextIO:
     try:
         return open(path, "a")  # held by faulthandler until the process ends
     except OSError as exc:
-        _say(f"cannot append to {path} ({exc}): a stop dump goes to stderr")
+        _say(f"cannot append to {path} ({exc}): stack dumps go to stderr")
         return sys.stderr
 
 

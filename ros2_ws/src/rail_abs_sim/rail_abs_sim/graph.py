@@ -71,7 +71,7 @@ class NodeProcess:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         self.log.write_text("")
         log = self.log.open("a")  # appended to by the node itself too (NODE_LOG_ENV)
-        env = {**env, NODE_LOG_ENV: str(self.log)}
+        env = {**env, NODE_LOG_ENV: str(self.log.resolve())}
         self.process = start_with_stop_signals_blocked(self.argv, env, gated=START_GATE in env)
 
         def watch(line: str) -> None:

@@ -7,9 +7,9 @@ Presets:
   actuator data are not in the paper: they are assumptions, see docs/model.md section 7.
 - ``lrv``: a light-rail bogie, two axles of about 10 t, under its share of the body. Kalker
   coefficients scaled from the paper's by Hertz (contact area ab ~ N^(2/3): f11, f22 ~ N^(2/3),
-  f23 ~ N, f33 ~ N^(4/3)); the rest are stated assumptions (docs/model.md section 10).
+  f23 ~ N, f33 ~ N^(4/3)); the rest are stated assumptions (docs/model.md section 11).
 - ``coach``: a UIC-Z1-type passenger coach, four axles on two bogies; sources and assumptions in
-  docs/model.md section 10.
+  docs/model.md section 11.
 """
 
 from __future__ import annotations
@@ -270,7 +270,7 @@ def _check_range(name: str, value: object, low: float, high: float, closed_low: 
 _LRV: dict[str, Any] = {
     "name": "lrv",
     "n_axles": 2,
-    "n_bogies": 1,  # one bogie under the share of the body it carries (docs/model.md 10)
+    "n_bogies": 1,  # one bogie under the share of the body it carries (docs/model.md 11)
     "axles_per_bogie": 2,
     "bogie_wheelbase": 1.8,  # (m), assumption typical of LRV bogies
     "m_body": 15000.0,  # the body's share on this bogie (kg), assumption: 10 t per axle
@@ -303,7 +303,7 @@ _LRV: dict[str, Any] = {
     "flange_contact": True,
 }
 
-# A UIC-Z1-type coach: sources and assumptions in docs/model.md section 10
+# A UIC-Z1-type coach: sources and assumptions in docs/model.md section 11
 _COACH_WHEEL_LOAD = 42600.0 * 9.81 / 8  # N per wheel, tare (52.2 kN)
 _COACH_HERTZ = _COACH_WHEEL_LOAD / 6131.25  # wheel load over the paper's
 _COACH: dict[str, Any] = {
@@ -337,18 +337,18 @@ _COACH: dict[str, Any] = {
     "f23": 13.7e3 * _COACH_HERTZ,
     "f33": 3120.0 * _COACH_HERTZ ** (4 / 3),
     # brakes: four axle-mounted discs, eight pad faces; pad_area is the cylinder area times the
-    # caliper's lever ratio, sized for the emergency deceleration (docs/model.md 10)
+    # caliper's lever ratio, sized for the emergency deceleration (docs/model.md 11)
     "n_pad": 8,
     "pad_mu": 0.35,  # organic pads (-), assumption
     "friction_radius": 0.247,  # 640 mm discs (m), assumption
-    "pad_area": 0.0242,  # (m^2), sized for 1.2 m/s^2 at 3.8 bar: docs/model.md section 10
+    "pad_area": 0.0242,  # (m^2), sized for 1.2 m/s^2 at 3.8 bar: docs/model.md section 11
     "p_max": 5.0e5,  # (Pa)
     # a WSP unit's dump/hold valve pair per axle; timings as the paper's unit, assumptions
     "valve_type": "dump_hold",
     "valve_group": "axle",
     "hold_leak": 2000.0,  # 0.02 bar/s while holding (Pa/s), assumption
     "cylinder_volume": 0.004,  # four 1 L disc brake cylinders per axle (m^3), assumption
-    "flange_contact": True,  # flange data: the defaults, docs/model.md section 10
+    "flange_contact": True,  # flange data: the defaults, docs/model.md section 11
 }
 
 PRESETS: Mapping[str, Mapping[str, Any]] = {"paper": {}, "lrv": _LRV, "coach": _COACH}
