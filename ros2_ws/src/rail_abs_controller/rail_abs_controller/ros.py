@@ -100,13 +100,14 @@ def demand_holds(demand: Any, state_stamp: Any, s: float) -> bool:
 
 
 @contextmanager
-def ros_session(args: Sequence[str] | None) -> Iterator[None]:
+def ros_session(args: Sequence[str] | None) -> Iterator[TextIO]:
     """`rclpy.init` as a context manager (Jazzy's rclpy.init returns None), without rclpy's
     signal handlers: run_node installs them once the node's executor exists (start_executor).
     Until then SIGINT and SIGTERM raise KeyboardInterrupt.
 
     SIGUSR1 dumps every thread's stack, so a node that hangs can say where; a fatal signal
-    (SIGSEGV, SIGABRT, ...) dumps them too. Both go to the node's log (dump_file)."""
+    (SIGSEGV, SIGABRT, ...) dumps them too. Both go to the node's log (dump_file), which the
+    session yields for stop_within."""
     dumps = dump_file()
     faulthandler.enable(dumps, all_threads=True)
     faulthandler.register(signal.SIGUSR1, dumps, all_threads=True)
@@ -115,7 +116,7 @@ def ros_session(args: Sequence[str] | None) -> Iterator[None]:
     options = SignalHandlerOptions.NO
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=options)
     try:
-        yield
+        yield dumps
     finally:
         rclpy.try_shutdown()
 
@@ -139,7 +140,7 @@ def run_node(
     stop_grace: wall time for everything after the body, the process's exit included
     (stop_within).
     """
-    with ros_session(sys.argv if args is None else args):
+    with ros_session(sys.argv if args is None else args) as dumps:
         try:
             node = make_node()
         except (ValueError, LookupError, OSError, ParameterException) as exc:
@@ -159,7 +160,7 @@ def run_node(
         except (KeyboardInterrupt, ExternalShutdownException):
             _say(f"[{node.get_name()}] interrupted")
         finally:
-            stop_within(stop_grace)
+            stop_within(stop_grace, dumps)
             # rclpy's deferred signal thread walks the list of SIGINT guard conditions without a
             # lock; destroying one (the loop's, the executor's) while it still runs made a node
             # read freed memory and die by SIGSEGV on a SIGINT under load. Uninstalling joins
@@ -172,15 +173,15 @@ def run_node(
         return int(getattr(node, "exit_code", 0))
 
 
-def stop_within(seconds: float) -> None:
+def stop_within(seconds: float, dumps: TextIO) -> None:
     """Bound the rest of the process's life: after `seconds` of wall time, faulthandler's own
-    thread writes every thread's stack to the node's log (dump_file) and exits the process
-    with status 1, even where the main thread is stuck in C code holding the GIL.
+    thread writes every thread's stack to `dumps` (the node's log, dump_file) and exits the
+    process with status 1, even where the main thread is stuck in C code holding the GIL.
 
     A node whose runner was killed gets SIGINT from the kernel (setpriv --pdeathsig), and has
     no runner left to kill it if its teardown hangs in rclpy or DDS: a CI run found such a
     controller alive 30 s after its runner had died, its output no longer read."""
-    faulthandler.dump_traceback_later(seconds, exit=True, file=dump_file())
+    faulthandler.dump_traceback_later(seconds, exit=True, file=dumps)
 
 
 def dump_file() -> TextIO:
