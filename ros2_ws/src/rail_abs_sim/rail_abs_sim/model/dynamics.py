@@ -55,7 +55,7 @@ def _arrays(ctx: ModelContext) -> kernel_data.ModelArrays:
     cached = _ARRAYS.get(id(ctx))
     if cached is not None and cached[0] is ctx:
         return cached[1]
-    arrays, _ = kernel_data.model_arrays(ctx.params, ctx.track, ctx.adhesion, ctx.contamination)
+    arrays = kernel_data.model_arrays(ctx.params, ctx.track, ctx.adhesion, ctx.contamination)
     if len(_ARRAYS) > 64:
         _ARRAYS.clear()
     _ARRAYS[id(ctx)] = (ctx, arrays)

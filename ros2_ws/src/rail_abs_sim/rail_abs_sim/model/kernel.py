@@ -69,12 +69,12 @@ G_AXLES, G_PIVOTS, G_OFFSETS, G_TRANSFER = range(4)
 X_NAMES = (
     "y", "yd", "psi", "psid", "wl", "wr", "p", "vented", "unheld", "angle", "fx", "cap",
     "kappa", "cant", "theta", "dkappa", "dcant", "y_ref", "psi_ref", "cond", "zone", "cell",
-    "scale_l", "scale_r", "target",
+    "scale_l", "scale_r", "target", "through",
 )  # fmt: skip
 (
     A_Y, A_YD, A_PSI, A_PSID, A_WL, A_WR, A_P, A_VENTED, A_UNHELD, A_ANGLE, A_FX, A_CAP,
     A_KAPPA, A_CANT, A_THETA, A_DKAPPA, A_DCANT, A_Y_REF, A_PSI_REF, A_COND, A_ZONE, A_CELL,
-    A_SCALE_L, A_SCALE_R, A_TARGET,
+    A_SCALE_L, A_SCALE_R, A_TARGET, A_THROUGH,
 ) = range(len(X_NAMES))  # fmt: skip
 # S: the vehicle's state
 S_NAMES = ("t", "s", "V", "V_dot", "stopped", "stop_time", "stop_fraction", "sin_theta", "body")
@@ -103,12 +103,14 @@ class _Kernel:
 
     def __init__(self, function: Any) -> None:
         self.function = function
+        self.compiled: Any = None  # its numba dispatcher, once compile_kernel has run
         self.__name__ = function.__name__
         self.__doc__ = function.__doc__
 
-    def __call__(self, *args: Any) -> Any:
-        compile_kernel()
-        return globals()[self.__name__](*args)
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if self.compiled is None:
+            compile_kernel()
+        return self.compiled(*args, **kwargs)
 
 
 def _jit(function: Any) -> Any:
@@ -124,7 +126,7 @@ def compile_kernel() -> None:
 
     for name, value in list(globals().items()):
         if isinstance(value, _Kernel):
-            globals()[name] = njit(cache=True, nogil=True)(value.function)
+            value.compiled = globals()[name] = njit(cache=True, nogil=True)(value.function)
 
 
 # ------------------------------------------------------------------ small helpers
@@ -1100,3 +1102,98 @@ def wheel_peaks(P, COND, ZONES, ENERGY, MU0, OWN, X, F, V: float, out: np.ndarra
             mu, gx = peak_point(law, mu0, cond[C_A], cond[C_B], cond[C_KA], cond[C_KS], V, normal,
                                 f11, -f22 * f[F_GY] - f23 * spin)  # fmt: skip
             out[i, side, 0], out[i, side, 1], out[i, side, 2] = mu0, mu, gx
+
+
+# ------------------------------------------------------------------ the oracle's brake
+
+# ORACLE: the oracle's strategy (OracleParams' fields, in order; booleans as 0/1)
+ORACLE_NAMES = ("act", "margin", "slide_through", "condition_axles", "condition_slip",
+                "condition_tau")  # fmt: skip
+O_ACT, O_MARGIN, O_SLIDE_THROUGH, O_CONDITION_AXLES, O_CONDITION_SLIP, O_CONDITION_TAU = range(6)
+
+
+@_jit
+def peak_torque(margin: float, torque_at_peak: float) -> float:
+    """The brake torque the axle's peak creep forces hold, less the margin (N m), eq (O1)."""
+    return (1.0 - margin) * torque_at_peak
+
+
+@_jit
+def held_torque(margin: float, t_peak: float, t_creep: float, beyond_peak: bool) -> float:
+    """The cap of an axle held at its peak (N m), eq (O2): a wheel that has slid beyond its
+    peak is capped under its present creep torque, so that the rail spins it back up."""
+    if beyond_peak:
+        return pymin(t_peak, (1.0 - margin) * t_creep)
+    return t_peak
+
+
+@_jit
+def slides_through(
+    t_fill: float, t_peak: float, t_kin: float, omega: float, inertia: float, t_left: float
+) -> bool:
+    """Whether the full demand over the rest of the zone gives the brake no less impulse than
+    holding the axle at its peak, eq (O3). t_fill, t_peak, t_kin (N m), omega (rad/s), inertia
+    (kg m^2), t_left (s)."""
+    if t_fill <= t_peak:
+        return False  # the cap does not bind: nothing to decide
+    rate = (t_fill - t_kin) / inertia  # the wheel's worst spin-down (rad/s^2)
+    t_lock = omega / rate
+    sliding = t_fill * pymin(t_lock, t_left) + t_kin * pymax(0.0, t_left - t_lock)
+    return sliding >= t_peak * t_left
+
+
+@_jit
+def conditioning_torque(
+    t_creep: float, omega: float, omega_target: float, inertia: float, tau: float
+) -> float:
+    """The brake torque that brings the axle's spin to omega_target with time constant tau
+    (N m, at least 0), eq (O4)."""
+    return pymax(t_creep + inertia * (omega - omega_target) / tau, 0.0)
+
+
+@_jit
+def oracle_caps(P, COND, ZONES, ENERGY, MU0, OWN, GEO, X, S, F, ORACLE, peaks) -> None:
+    """The oracle's caps (X's A_CAP, Pa) from the state at t_k, held over the period's
+    sub-steps, eqs (O1)-(O4). peaks: each wheel's peak at t_k (wheel_peaks), which a strategy
+    that acts needs. The pressure taken off is not air vented."""
+    n = X.shape[0]
+    if ORACLE[O_ACT] == 0.0:  # the strategy of leaving the brake alone
+        for i in range(n):
+            X[i, A_CAP] = math.inf
+        return
+    for i in range(n):
+        X[i, A_CAP] = axle_cap(P, COND, ZONES, GEO, X, S, F, ORACLE, peaks, i) / P[P_BRAKE_GAIN]
+
+
+@_jit
+def axle_cap(P, COND, ZONES, GEO, X, S, F, ORACLE, peaks, i: int) -> float:
+    """One axle's brake-torque cap (N m; inf: the demand). X's A_THROUGH holds the zone the
+    axle slides through, eq (O3), until it leaves it (-1: none)."""
+    f, x, margin = F[i], X[i], ORACLE[O_MARGIN]
+    r_l, r_r, n_l, n_r = f[F_R_L], f[F_R_R], f[F_N_L], f[F_N_R]
+    mu0_l, mu_l, gx_l = peaks[i, 0, 0], peaks[i, 0, 1], peaks[i, 0, 2]
+    mu0_r, mu_r, gx_r = peaks[i, 1, 0], peaks[i, 1, 1], peaks[i, 1, 2]
+    t_peak = peak_torque(margin, r_l * mu_l * n_l + r_r * mu_r * n_r)
+    t_creep = r_l * abs(f[F_FX_L]) + r_r * abs(f[F_FX_R])
+    beyond = abs(f[F_GX_L]) > gx_l or abs(f[F_GX_R]) > gx_r
+    zone, V = int(x[A_ZONE]), S[S_V]
+    if zone != int(x[A_THROUGH]):
+        x[A_THROUGH] = -1.0
+    if zone < 0 or V <= 0.0:
+        return held_torque(margin, t_peak, t_creep, beyond)
+    omega, inertia = 0.5 * (x[A_WL] + x[A_WR]), P[P_I_Y]
+    if ORACLE[O_SLIDE_THROUGH] != 0.0 and x[A_THROUGH] < 0.0:
+        cond = COND[int(x[A_COND])]
+        mu_kin_l = falling_friction(mu0_l, cond[C_A], cond[C_B], V)
+        mu_kin_r = falling_friction(mu0_r, cond[C_A], cond[C_B], V)
+        t_kin = r_l * mu_kin_l * n_l + r_r * mu_kin_r * n_r
+        t_fill = x[A_UNHELD] * P[P_BRAKE_GAIN]
+        t_left = (ZONES[zone, Z_END] - S[S_S] - GEO[G_AXLES, i]) / V
+        if slides_through(t_fill, t_peak, t_kin, omega, inertia, t_left):
+            x[A_THROUGH] = zone
+    if int(x[A_THROUGH]) == zone:
+        return math.inf
+    if i < ORACLE[O_CONDITION_AXLES] and ZONES[zone, Z_CLEANING] != 0.0:
+        target = (1.0 - ORACLE[O_CONDITION_SLIP]) * V / P[P_R0]
+        return conditioning_torque(t_creep, omega, target, inertia, ORACLE[O_CONDITION_TAU])
+    return held_torque(margin, t_peak, t_creep, beyond)

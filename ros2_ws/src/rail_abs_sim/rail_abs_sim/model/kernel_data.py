@@ -107,9 +107,9 @@ def condition_row(c: AdhesionCondition) -> tuple[float, float, float, float, flo
 
 def conditions(
     adhesion: AdhesionMap, contamination: Contamination | None, P: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[AdhesionCondition]]:
-    """(COND, ALONG, IN_TIME, ZONES, the conditions in COND's order): the map's conditions,
-    then the zones' levels; sets P's base condition."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(COND, ALONG, IN_TIME, ZONES): the map's conditions, then the zones' levels; sets P's
+    base condition."""
     table = [adhesion.base]
     index = {}
 
@@ -133,7 +133,7 @@ def conditions(
             zones[z, kernel.Z_LEVEL] = row(level)
     P[kernel.P_BASE] = 0.0
     COND = np.array([condition_row(c) for c in table], dtype=float)
-    return COND, patches[0], patches[1], zones, table
+    return COND, patches[0], patches[1], zones
 
 
 class ModelArrays(NamedTuple):
@@ -156,20 +156,21 @@ class ModelArrays(NamedTuple):
 
 def model_arrays(
     p: VehicleParams, track: Track, adhesion: AdhesionMap, contamination: Contamination | None
-) -> tuple[ModelArrays, list[AdhesionCondition]]:
+) -> ModelArrays:
     """The kernel's arrays of a vehicle on its track, adhesion map and contaminated rail (whose
-    cells they share), the state zero; and the conditions in COND's order."""
+    cells they share), the state zero."""
     n = p.n_axles
     P = parameters(p, contamination)
-    COND, ALONG, IN_TIME, ZONES, table = conditions(adhesion, contamination, P)
+    COND, ALONG, IN_TIME, ZONES = conditions(adhesion, contamination, P)
     if contamination is not None:
         cells = (contamination.ENERGY, contamination.MU0, contamination.OWN)
     else:
         cells = (np.zeros(0), np.zeros(0), np.full((2 * n, 3), -1.0))
     X = np.zeros((n, len(kernel.X_NAMES)))
     X[:, kernel.A_CAP] = math.inf
+    X[:, kernel.A_THROUGH] = -1.0  # no zone slid through (the oracle's eq (O3))
     arrays = ModelArrays(
         P, track.TRACK, COND, ALONG, IN_TIME, ZONES, *cells, geometry(p), X,
         np.zeros(len(kernel.S_NAMES)), np.zeros((n, kernel.N_FORCES)),
     )  # fmt: skip
-    return arrays, table
+    return arrays

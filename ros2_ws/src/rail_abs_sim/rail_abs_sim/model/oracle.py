@@ -28,6 +28,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from rail_abs_sim.model import kernel
 from rail_abs_sim.model.errors import ParameterError
 
 
@@ -54,36 +57,13 @@ class OracleParams:
                 raise ParameterError(f"oracle.{name}", value, allowed)
 
 
-def peak_torque(margin: float, torque_at_peak: float) -> float:
-    """The brake torque the axle's peak creep forces hold, less the margin (N m), eq (O1)."""
-    return (1.0 - margin) * torque_at_peak
+# the laws, written once in the plant's kernel (which applies them every control period)
+peak_torque = kernel.peak_torque  # eq (O1)
+held_torque = kernel.held_torque  # eq (O2)
+slides_through = kernel.slides_through  # eq (O3)
+conditioning_torque = kernel.conditioning_torque  # eq (O4)
 
 
-def held_torque(margin: float, t_peak: float, t_creep: float, beyond_peak: bool) -> float:
-    """The cap of an axle held at its peak (N m), eq (O2): a wheel that has slid beyond its
-    peak is capped under its present creep torque, so that the rail spins it back up."""
-    if beyond_peak:
-        return min(t_peak, (1.0 - margin) * t_creep)
-    return t_peak
-
-
-def slides_through(
-    t_fill: float, t_peak: float, t_kin: float, omega: float, inertia: float, t_left: float
-) -> bool:
-    """Whether the full demand over the rest of the zone gives the brake no less impulse than
-    holding the axle at its peak, eq (O3). t_fill, t_peak, t_kin (N m), omega (rad/s), inertia
-    (kg m^2), t_left (s)."""
-    if t_fill <= t_peak:
-        return False  # the cap does not bind: nothing to decide
-    rate = (t_fill - t_kin) / inertia  # the wheel's worst spin-down (rad/s^2)
-    t_lock = omega / rate
-    sliding = t_fill * min(t_lock, t_left) + t_kin * max(0.0, t_left - t_lock)
-    return sliding >= t_peak * t_left
-
-
-def conditioning_torque(
-    t_creep: float, omega: float, omega_target: float, inertia: float, tau: float
-) -> float:
-    """The brake torque that brings the axle's spin to omega_target with time constant tau
-    (N m, at least 0), eq (O4)."""
-    return max(t_creep + inertia * (omega - omega_target) / tau, 0.0)
+def strategy_array(oracle: OracleParams) -> np.ndarray:
+    """The strategy as the kernel's ORACLE array (kernel.ORACLE_NAMES, booleans as 0/1)."""
+    return np.array([float(getattr(oracle, name)) for name in kernel.ORACLE_NAMES])

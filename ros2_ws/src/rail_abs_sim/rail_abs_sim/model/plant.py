@@ -23,7 +23,6 @@ from collections.abc import Sequence
 import numpy as np
 
 from rail_abs_sim.model import kernel, kernel_data
-from rail_abs_sim.model.adhesion import AdhesionCondition, falling_friction
 from rail_abs_sim.model.brake import (
     MODE_APPLY,
     DeadTime,
@@ -36,13 +35,7 @@ from rail_abs_sim.model.equilibrium import steady_curving
 from rail_abs_sim.model.errors import InputError, IntegrationError, StateError
 from rail_abs_sim.model.frames import axle_bends, suspension_references
 from rail_abs_sim.model.lateral import small_creep_factor, steady_state
-from rail_abs_sim.model.oracle import (
-    OracleParams,
-    conditioning_torque,
-    held_torque,
-    peak_torque,
-    slides_through,
-)
+from rail_abs_sim.model.oracle import OracleParams, strategy_array
 from rail_abs_sim.model.outputs import BrakeSample, PlantOutput, TruthSample
 from rail_abs_sim.model.params import VALVE_TYPES, VehicleParams
 from rail_abs_sim.model.scenario import Scenario
@@ -115,6 +108,7 @@ class Plant:
         # the oracle's brake (its caps, kernel.cylinders; model/oracle.py); None: the cylinders as
         # commanded
         self.peak_hold = peak_hold
+        self._strategy = None if peak_hold is None else strategy_array(peak_hold)
         self.scenario = scenario
         self.dt = scenario.dt
         h_max = scenario.max_substep if max_substep is None else max_substep
@@ -136,7 +130,6 @@ class Plant:
         self.stop_time = 0.0 if self.stopped else math.nan
         self.command = [0.0] * n
         self.modes = [MODE_APPLY] * n  # valve mode per axle of the latest command (-)
-        self._through = [-1] * n  # the zone each oracle axle slides through, eq (O3); -1 none
         self._valves = valve_groups(params)
         k = params.axles_per_bogie
         self._bogie = tuple(i // k if params.n_bogies else 0 for i in range(n))
@@ -158,7 +151,7 @@ class Plant:
 
     def _init_arrays(self) -> None:
         """The kernel's arrays for this vehicle, track, adhesion and contaminated rail."""
-        arrays, self._conditions = kernel_data.model_arrays(
+        arrays = kernel_data.model_arrays(
             self.params, self.track, self.adhesion, self.contamination
         )
         self._arrays = arrays
@@ -317,9 +310,13 @@ class Plant:
     def _integrate(self, cylinder_command: tuple[float, ...]) -> None:
         """One control period of sub-steps with the command reaching the cylinder (Pa)."""
         self.X[:, kernel.A_TARGET] = cylinder_command
-        oracle = self.peak_hold is not None
-        if self.peak_hold is not None:
-            self.X[:, kernel.A_CAP] = self._peak_caps(self.peak_hold)
+        oracle = self._strategy is not None
+        if self._strategy is not None:
+            if self._strategy[kernel.O_ACT]:
+                self._find_peaks()
+            a = self._arrays
+            kernel.oracle_caps(a.P, a.COND, a.ZONES, a.ENERGY, a.MU0, a.OWN, a.GEO, a.X, a.S, a.F,
+                               self._strategy, self._peaks)  # fmt: skip
         before = self.X[:, kernel.A_ANGLE].tolist() if self._wheels is not None else None
         status = kernel.advance(*self._arrays, self.h, self.n_sub, oracle, self._turns)
         if status != kernel.STATUS_OK:
@@ -477,55 +474,6 @@ class Plant:
             kernel.wheel_peaks(a.P, a.COND, a.ZONES, a.ENERGY, a.MU0, a.OWN, a.X, a.F, self.V,
                                self._peaks)  # fmt: skip
             self._peaks_found = True
-
-    def _wheel_peak(self, axle: int, side: str) -> tuple[AdhesionCondition, float, float, float]:
-        """(The condition under one wheel, its mu0 there, the peak coefficient of its
-        creep-force curve, the peak's creepage (-)) at the present t_k."""
-        self._find_peaks()
-        mu0, mu, gx = self._peaks[axle, 0 if side == "l" else 1].tolist()
-        return self._conditions[int(self.X[axle, kernel.A_COND])], mu0, mu, gx
-
-    def _peak_caps(self, oracle: OracleParams) -> list[float]:
-        """The oracle's caps (peak_hold) from the state at t_k, held over the period's sub-steps
-        (Pa), eqs (O1)-(O4) of model/oracle.py. The pressure taken off is not air vented."""
-        if not oracle.act:  # the strategy of leaving the brake alone
-            return [math.inf] * self.n_axles
-        gain = self.params.brake_gain
-        return [self._axle_cap(i, oracle) / gain for i in range(self.n_axles)]
-
-    def _axle_cap(self, i: int, oracle: OracleParams) -> float:
-        """One axle's brake-torque cap (N m; inf: the demand)."""
-        p = self.params
-        row = self.F[i].tolist()
-        r_l, r_r, n_l, n_r = (
-            row[j] for j in (kernel.F_R_L, kernel.F_R_R, kernel.F_N_L, kernel.F_N_R)
-        )
-        left, mu0_l, mu_l, gx_l = self._wheel_peak(i, "l")
-        right, mu0_r, mu_r, gx_r = self._wheel_peak(i, "r")
-        t_peak = peak_torque(oracle.margin, r_l * mu_l * n_l + r_r * mu_r * n_r)
-        t_creep = r_l * abs(row[kernel.F_FX_L]) + r_r * abs(row[kernel.F_FX_R])
-        beyond = abs(row[kernel.F_GX_L]) > gx_l or abs(row[kernel.F_GX_R]) > gx_r
-        zone = int(self.X[i, kernel.A_ZONE])
-        if zone != self._through[i]:
-            self._through[i] = -1
-        if zone < 0 or self.contamination is None or self.V <= 0.0:
-            return held_torque(oracle.margin, t_peak, t_creep, beyond)
-        omega = 0.5 * float(self.X[i, kernel.A_WL] + self.X[i, kernel.A_WR])
-        if oracle.slide_through and self._through[i] < 0:
-            mu_kin_l = falling_friction(mu0_l, left.A, left.B, self.V)
-            mu_kin_r = falling_friction(mu0_r, right.A, right.B, self.V)
-            t_kin = r_l * mu_kin_l * n_l + r_r * mu_kin_r * n_r
-            t_fill = float(self.X[i, kernel.A_UNHELD]) * p.brake_gain
-            end = self.contamination.zones[zone].end
-            t_left = (end - self.s - self._positions[i]) / self.V
-            if slides_through(t_fill, t_peak, t_kin, omega, p.I_y, t_left):
-                self._through[i] = zone
-        if self._through[i] == zone:
-            return math.inf
-        if i < oracle.condition_axles and self.contamination.zones[zone].cleaning:
-            target = (1.0 - oracle.condition_slip) * self.V / p.r0
-            return conditioning_torque(t_creep, omega, target, p.I_y, oracle.condition_tau)
-        return held_torque(oracle.margin, t_peak, t_creep, beyond)
 
     @property
     def sensor_sample(self) -> AxleSpeedSample:
