@@ -24,6 +24,8 @@ import numpy as np
 from rail_abs_controller.api import FAULT_FAILED, fail_safe, failure_detail
 
 from ..bag.reader import BagData, TopicSeries
+from ..model import kernel
+from ..model.outputs import TruthSample
 from ..model.plant import Plant
 from ..model.scenario import Scenario
 from ..model.simulate import (
@@ -44,14 +46,45 @@ _MSGTYPES = {resolved(topic): name for topic, name in TYPES.items()}  # by the b
 _AXLE_UINT8 = {"bogie", "sensor_fault", "supervision", "valve_mode", "mode"}
 
 
+class _Rows:
+    """Rows of floats of a fixed width, kept in blocks that grow as a run goes on."""
+
+    BLOCK = 1024
+
+    def __init__(self, width: int) -> None:
+        self.width = width
+        self._blocks: list[np.ndarray] = []
+        self._used = self.BLOCK  # rows used in the last block
+
+    def next(self) -> np.ndarray:
+        """The next row, to be written."""
+        if self._used == self.BLOCK:
+            self._blocks.append(np.empty((self.BLOCK, self.width)))
+            self._used = 0
+        self._used += 1
+        return self._blocks[-1][self._used - 1]
+
+    def array(self) -> np.ndarray:
+        """Every row written, in order (rows x width)."""
+        if not self._blocks:
+            return np.empty((0, self.width))
+        return np.concatenate([*self._blocks[:-1], self._blocks[-1][: self._used]])
+
+
 class _Recorder:
-    """Observer and valve hook of one run: the supervised valves and every topic's rows."""
+    """Observer and valve hook of one run: the supervised valves and every topic's rows (the
+    truth's as the kernel's rows, the others as records)."""
 
     def __init__(self, n_axles: int, valve_type: str, dt: float) -> None:
         self.supervisor = Supervisor(n_axles, valve_type=valve_type)
         self.dt_ns = round(dt * 1e9)
+        self.n_axles = n_axles
+        self.truth = _Rows(kernel.truth_width(n_axles))
+        self.steps: list[int] = []  # the truth's step per row
+        self.faults: list[tuple[int, ...]] = []  # and its sensor faults
+        self.truth_constants: tuple[float, tuple[int, ...]] = (0.0, ())  # nadal_limit, bogie
         self.rows: dict[str, list[dict[str, Any]]] = {
-            topic: [] for topic in (m.TRUTH, m.SENSORS, m.BRAKE, m.DEMAND, m.COMMAND, m.ABS)
+            topic: [] for topic in (m.SENSORS, m.BRAKE, m.DEMAND, m.COMMAND, m.ABS)
         }
         self._valves: ValveState | None = None  # the supervision of the period ending at t_k
         self._pending: ValveState | None = None  # that of the period starting at t_k
@@ -71,22 +104,25 @@ class _Recorder:
         self, plant: Plant, demand: float, answer: Any, valve: tuple[float, ...], modes: Any
     ) -> None:
         del valve, modes
-        out = plant.observe()
-        stamp = self._header(out.k)
-        self.rows[m.TRUTH].append({**stamp, **_fields(out.truth)})
-        self.rows[m.SENSORS].append({**stamp, **_fields(out.sensors)})
-        self.rows[m.BRAKE].append({**stamp, **self._brake(out.brake, plant.n_axles)})
-        fraction, emergency, pressure = plant.scenario.demand_at(out.t, out.truth.s)
+        k, t = plant.k, plant.t
+        stamp = self._header(k)
+        plant.truth_into(self.truth.next())
+        self.steps.append(k)
+        self.faults.append(plant.sensor_faults)
+        self.truth_constants = plant.truth_constants
+        self.rows[m.SENSORS].append({**stamp, **_fields(plant.sensor_sample)})
+        self.rows[m.BRAKE].append({**stamp, **self._brake(plant.brake_sample(), plant.n_axles)})
+        fraction, emergency, pressure = plant.scenario.demand_at(t, plant.s)
         self.rows[m.DEMAND].append({**stamp, "demand": fraction, "emergency": emergency,
                                     "pressure": pressure, "valid_until_time": 0.0,
                                     "valid_until_distance": 0.0})  # fmt: skip
-        failed = unit_failed(plant.scenario, out.t)
+        failed = unit_failed(plant.scenario, t)
         if answer is None and self.instance is not None:  # the last state: the graph's
             inp = controller_view(plant.scenario)(plant, demand)  # controller answers it too
             answer = fail_safe(inp) if failed else self.instance.step(inp)
         if answer is not None:
             fault = failure_detail(plant.scenario.controller_failure_time or 0.0) if failed else ""
-            self._answer(stamp, out.k, answer, plant.n_axles, fault)
+            self._answer(stamp, k, answer, plant.n_axles, fault)
         self._valves = self._pending
 
     def _header(self, k: int) -> dict[str, Any]:
@@ -162,8 +198,9 @@ def _number(method: Any) -> float:
 
 
 def _bag(recorder: _Recorder, result: RunResult, scenario: Scenario) -> BagData:
-    series = {topic: _series(topic, rows) for topic, rows in recorder.rows.items() if rows}
-    last = recorder.rows[m.TRUTH][-1]
+    series = {m.TRUTH: _truth_series(recorder)}
+    series |= {topic: _series(topic, rows) for topic, rows in recorder.rows.items() if rows}
+    last = {**recorder._header(recorder.steps[-1]), "step": recorder.steps[-1]}
     plant = [t for t in (m.TRUTH, m.SENSORS, m.BRAKE) if t in series]
     topics = (*plant, m.SIM)
     counts = (*(len(series[t]) for t in plant), 2)  # the final status counts itself
@@ -181,6 +218,32 @@ def _bag(recorder: _Recorder, result: RunResult, scenario: Scenario) -> BagData:
     series[m.SIM] = _series(m.SIM, [start, finished])
     msgtypes = {topic: _MSGTYPES[topic] for topic in series}
     return BagData(Path(f"<in process: {scenario.name}>"), series, msgtypes=msgtypes)
+
+
+def _truth_series(recorder: _Recorder) -> TopicSeries:
+    """The truth's series from the recorder's rows, its fields in TruthState's order."""
+    rows, n = recorder.truth.array(), recorder.n_axles
+    steps = np.asarray(recorder.steps)
+    stamp_ns = steps * recorder.dt_ns
+    frame = np.empty(len(steps), dtype=object)
+    frame[:] = "track"
+    nadal, bogie = recorder.truth_constants
+    m0 = len(kernel.TRUTH_SCALARS)
+    columns: dict[str, np.ndarray] = {
+        **{name: rows[:, j].copy() for j, name in enumerate(kernel.TRUTH_SCALARS)},
+        **{
+            name: rows[:, m0 + j * n : m0 + (j + 1) * n].copy()
+            for j, name in enumerate(kernel.TRUTH_AXLES)
+        },
+        "step": steps,
+        "nadal_limit": np.full(len(steps), nadal),
+        "bogie": np.tile(np.asarray(bogie, dtype=np.uint8), (len(steps), 1)),
+        "sensor_fault": np.asarray(recorder.faults, dtype=np.uint8).reshape(len(steps), n),
+    }
+    fields = {"header.stamp": stamp_ns * 1e-9, "header.stamp_ns": stamp_ns,
+              "header.frame_id": frame}  # fmt: skip
+    fields |= {f.name: columns[f.name] for f in dataclasses.fields(TruthSample)}
+    return TopicSeries(m.TRUTH, _MSGTYPES[m.TRUTH], fields["header.stamp"].copy(), fields)
 
 
 def _series(topic: str, rows: list[dict[str, Any]]) -> TopicSeries:

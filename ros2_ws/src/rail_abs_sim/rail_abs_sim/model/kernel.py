@@ -1197,3 +1197,49 @@ def axle_cap(P, COND, ZONES, GEO, X, S, F, ORACLE, peaks, i: int) -> float:
         target = (1.0 - ORACLE[O_CONDITION_SLIP]) * V / P[P_R0]
         return conditioning_torque(t_creep, omega, target, inertia, ORACLE[O_CONDITION_TAU])
     return held_torque(margin, t_peak, t_creep, beyond)
+
+
+# ------------------------------------------------------------------ the truth
+
+# A truth row: TRUTH_SCALARS, then each of TRUTH_AXLES for every axle (axle i of field j at
+# len(TRUTH_SCALARS) + j n + i); named and ordered like TruthSample's fields
+TRUTH_SCALARS = ("s", "v", "acceleration", "curvature", "cant", "gradient")
+TRUTH_AXLES = (
+    "axle_curvature", "y", "y_dot", "psi", "psi_dot", "omega_left", "omega_right",
+    "creepage_x_left", "creepage_x_right", "creepage_y", "creepage_spin_left",
+    "creepage_spin_right", "creepage_resultant_left", "creepage_resultant_right", "force_x_left",
+    "force_x_right", "force_y_left", "force_y_right", "normal_force_left", "normal_force_right",
+    "wheel_load_left", "wheel_load_right", "flange_force_left", "flange_force_right", "y_q_left",
+    "y_q_right", "mu_available_left", "mu_available_right", "slip_speed_left",
+    "slip_speed_right",
+)  # fmt: skip
+
+
+def truth_width(n_axles: int) -> int:
+    """The length of a truth row of n_axles axles."""
+    return len(TRUTH_SCALARS) + len(TRUTH_AXLES) * n_axles
+
+
+@_jit
+def truth_row(TRACK, X, S, F, peaks, row) -> None:
+    """The truth at the present state into row (the TRUTH_* layout): the track at the
+    vehicle's centre, each axle's state and contact quantities (the creepages, creep forces
+    and slip speeds zero at rest), each wheel's available adhesion from peaks (wheel_peaks)."""
+    n = X.shape[0]
+    kappa, cant, theta, _, _ = track_at(TRACK, S[S_S])
+    row[0], row[1], row[2] = S[S_S], S[S_V], S[S_V_DOT]
+    row[3], row[4], row[5] = kappa, cant, theta
+    rest = S[S_STOPPED] != 0.0
+    for i in range(n):
+        x, f = X[i], F[i]
+        gx_l, gx_r, gy = f[F_GX_L], f[F_GX_R], f[F_GY]
+        values = (
+            x[A_KAPPA], x[A_Y], x[A_YD], x[A_PSI], x[A_PSID], x[A_WL], x[A_WR],
+            gx_l, gx_r, gy, f[F_GSP_L], f[F_GSP_R], math.hypot(gx_l, gy), math.hypot(gx_r, gy),
+            f[F_FXT_L], f[F_FXT_R], f[F_FYT_L], f[F_FYT_R],
+            f[F_N_L], f[F_N_R], f[F_LOAD_L], f[F_LOAD_R], f[F_FLANGE_L], f[F_FLANGE_R],
+            f[F_Y_Q_L], f[F_Y_Q_R], peaks[i, 0, 1], peaks[i, 1, 1], f[F_W_L], f[F_W_R],
+        )  # fmt: skip
+        for j in range(len(values)):
+            at_rest = rest and (7 <= j < 18 or j >= 28)  # the creepages, forces, slip speeds
+            row[6 + j * n + i] = 0.0 if at_rest else values[j]

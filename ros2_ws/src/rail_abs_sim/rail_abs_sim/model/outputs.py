@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from rail_abs_sim.model.kernel import TRUTH_AXLES, TRUTH_SCALARS
 from rail_abs_sim.model.sensors import AxleSpeedSample
 
 
@@ -52,6 +53,24 @@ class TruthSample:
     slip_speed_right: tuple[float, ...]
     bogie: tuple[int, ...]  # the bogie each wheelset runs in, 0 the leading (-)
     sensor_fault: tuple[int, ...]  # each axle speed sensor's fault, TruthState.SENSOR_* (-)
+
+    @classmethod
+    def from_row(
+        cls,
+        step: int,
+        row: list[float],
+        n_axles: int,
+        nadal_limit: float,
+        bogie: tuple[int, ...],
+        sensor_fault: tuple[int, ...],
+    ) -> TruthSample:
+        """The sample of a truth row (kernel.truth_row's layout, as a list)."""
+        m = len(TRUTH_SCALARS)
+        fields: dict[str, object] = dict(zip(TRUTH_SCALARS, row[:m], strict=True))
+        for j, name in enumerate(TRUTH_AXLES):
+            fields[name] = tuple(row[m + j * n_axles : m + (j + 1) * n_axles])
+        return cls(step=step, nadal_limit=nadal_limit, bogie=bogie, sensor_fault=sensor_fault,
+                   **fields)  # type: ignore[arg-type]  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -146,6 +146,7 @@ class Plant:
         # (_wheel_peak): the truth's available adhesion and the oracle's caps share it
         self._peaks = np.zeros((n, 2, 3))
         self._peaks_found = False
+        self._row = np.zeros(kernel.truth_width(n))  # truth()'s row (truth_into)
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -376,10 +377,15 @@ class Plant:
         if self._ahead:
             msg = "observe: the period was integrated ahead; give its command by advance() first"
             raise StateError(msg)
+        return PlantOutput(self.t, self.k, self.stopped, self.truth(), self.brake_sample(),
+                           self.sensor_sample)  # fmt: skip
+
+    def brake_sample(self) -> BrakeSample:
+        """The brake's state at the present t_k."""
         p = self.params
         _, _, demand_pressure = self.scenario.demand_at(self.t, self.s)
         pressure = self.pressure.tolist()
-        brake = BrakeSample(
+        return BrakeSample(
             demand_pressure=demand_pressure,
             pressure=tuple(pressure),
             pressure_command=tuple(self.command),
@@ -388,7 +394,6 @@ class Plant:
             air_used=tuple(free_air(drop, p) * 1000.0 for drop in self.vented.tolist()),
             valve_type=VALVE_TYPES.index(p.valve_type),
         )
-        return PlantOutput(self.t, self.k, self.stopped, self.truth(), brake, self.sensor_sample)
 
     def truth(self) -> TruthSample:
         """Ground truth at the present t_k, built once per step. It does not depend on the
@@ -398,73 +403,30 @@ class Plant:
         return self._truth
 
     def _build_truth(self) -> TruthSample:
-        kappa, cant, theta, *_ = self.track.at(self.s)  # at the vehicle's centre
-        rest = self.stopped
-        zeros = (0.0,) * self.n_axles
-        columns = [tuple(c) for c in self.F.T.tolist()]
-        axle = [tuple(c) for c in self.X.T.tolist()]
-
-        def col(j: int) -> tuple[float, ...]:
-            return zeros if rest else columns[j]
-
-        def always(j: int) -> tuple[float, ...]:
-            return columns[j]
-
-        gx_l, gx_r, gy = col(kernel.F_GX_L), col(kernel.F_GX_R), col(kernel.F_GY)
-        return TruthSample(
-            step=self.k,
-            s=self.s,
-            v=self.V,
-            acceleration=self.V_dot,
-            curvature=kappa,
-            cant=cant,
-            gradient=theta,
-            axle_curvature=axle[kernel.A_KAPPA],
-            y=axle[kernel.A_Y],
-            y_dot=axle[kernel.A_YD],
-            psi=axle[kernel.A_PSI],
-            psi_dot=axle[kernel.A_PSID],
-            omega_left=axle[kernel.A_WL],
-            omega_right=axle[kernel.A_WR],
-            creepage_x_left=gx_l,
-            creepage_x_right=gx_r,
-            creepage_y=gy,
-            creepage_spin_left=col(kernel.F_GSP_L),
-            creepage_spin_right=col(kernel.F_GSP_R),
-            creepage_resultant_left=tuple(math.hypot(a, b) for a, b in zip(gx_l, gy, strict=True)),
-            creepage_resultant_right=tuple(math.hypot(a, b) for a, b in zip(gx_r, gy, strict=True)),
-            force_x_left=col(kernel.F_FXT_L),
-            force_x_right=col(kernel.F_FXT_R),
-            force_y_left=col(kernel.F_FYT_L),
-            force_y_right=col(kernel.F_FYT_R),
-            normal_force_left=always(kernel.F_N_L),
-            normal_force_right=always(kernel.F_N_R),
-            wheel_load_left=always(kernel.F_LOAD_L),
-            wheel_load_right=always(kernel.F_LOAD_R),
-            flange_force_left=always(kernel.F_FLANGE_L),
-            flange_force_right=always(kernel.F_FLANGE_R),
-            y_q_left=always(kernel.F_Y_Q_L),
-            y_q_right=always(kernel.F_Y_Q_R),
-            nadal_limit=self._nadal,
-            mu_available_left=self._peak_adhesion("l"),
-            mu_available_right=self._peak_adhesion("r"),
-            slip_speed_left=col(kernel.F_W_L),
-            slip_speed_right=col(kernel.F_W_R),
-            bogie=self._bogie,
-            sensor_fault=self._sensor_faults(),
+        self.truth_into(self._row)
+        return TruthSample.from_row(
+            self.k, self._row.tolist(), self.n_axles, self._nadal, self._bogie, self.sensor_faults
         )
 
-    def _sensor_faults(self) -> tuple[int, ...]:
-        """The faults of the sample at t_k (sampling it, for sensors sampled on demand)."""
+    def truth_into(self, row: np.ndarray) -> None:
+        """The truth at the present t_k into row, as kernel.truth_row lays it out (an in-process
+        recording keeps these rows; TruthSample reads one)."""
+        self._find_peaks()
+        a = self._arrays
+        kernel.truth_row(a.TRACK, a.X, a.S, a.F, self._peaks, row)
+
+    @property
+    def truth_constants(self) -> tuple[float, tuple[int, ...]]:
+        """The truth's fields that stay through a run: its nadal_limit and bogie."""
+        return self._nadal, self._bogie
+
+    @property
+    def sensor_faults(self) -> tuple[int, ...]:
+        """Each axle speed sensor's fault at t_k (TruthState.SENSOR_*), sampling the sensors
+        where they are sampled on demand."""
         if self._sensors.params.faults:
             _ = self.sensor_sample
         return self._sensors.fault_codes
-
-    def _peak_adhesion(self, side: str) -> tuple[float, ...]:
-        """Available adhesion per wheelset on one side: the peak of the creep-force curve at this
-        speed and normal force (kernel.peak_point), the ceiling a WSP can brake against."""
-        self._find_peaks()
-        return tuple(self._peaks[:, 0 if side == "l" else 1, 1].tolist())
 
     def _find_peaks(self) -> None:
         """Every wheel's (mu0, peak coefficient, its creepage) at the present t_k into _peaks, in
