@@ -18,7 +18,8 @@ from rail_abs_controller.errors import ControllerParameterError, TruthAccessErro
 from rail_abs_controller.plugins.rule_based import RuleBased
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import SensorParams
-from rail_abs_sim.model.simulate import run
+from rail_abs_sim.model.plant import Plant
+from rail_abs_sim.model.simulate import controller_view, run
 from support.graph_run import SCENARIOS
 
 DEMAND = 3.0e5  # Pa
@@ -68,6 +69,21 @@ def test_measured_only_leaves_no_truth_field():
         value = getattr(blind, name)
         assert all(math.isnan(x) for x in (value if isinstance(value, tuple) else (value,)))
     assert blind.axle_speed_measured == truthful.axle_speed_measured
+
+
+def test_the_in_process_measured_view_is_measured_only_of_the_full_input():
+    """simulate's measured-only view builds the input with the truth fields NaN at once; it
+    must be measured_only of the full input, step by step, on the coach with toothed wheels."""
+    scenario = load_scenario(SCENARIOS / "coach_emergency_160.yaml")
+    scenario = scenario.replace(truth_inputs=False, sensors=SensorParams(teeth=80, seed=3))
+    plant = Plant.from_scenario(scenario)
+    blind, full = controller_view(scenario), controller_view(scenario.replace(truth_inputs=True))
+    assert blind is not full
+    for _ in range(60):
+        demand = scenario.demand_at(plant.t, plant.s)[2]
+        assert repr(blind(plant, demand)) == repr(measured_only(full(plant, demand)))
+        plant.advance((demand,) * plant.n_axles, None, demand)
+    assert plant.V < scenario.v0  # it braked
 
 
 def test_a_cable_break_is_found_at_the_next_sample_and_its_valve_held_at_the_demand():

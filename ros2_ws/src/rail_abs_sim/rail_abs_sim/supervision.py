@@ -131,17 +131,18 @@ class Supervisor:
             self._burst(COMMAND_REJECTED, True, detail, _first_bad(values))
             return False
         self._burst(COMMAND_REJECTED, False, "", 0.0)
-        clamped = tuple(min(p, max(demand, 0.0)) for p in values)
+        ceiling = max(demand, 0.0)
+        clamped = tuple([min(p, ceiling) for p in values])
         was_clamped = clamped != tuple(values)
         if was_clamped:
             self.counters.clamped += 1
-        offending = next((p for p, c in zip(values, clamped, strict=True) if p != c), 0.0)
-        self._burst(
-            COMMAND_CLAMPED, was_clamped, f"clamped to the demand {demand:.0f} Pa", offending
-        )
+            offending = next(p for p, c in zip(values, clamped, strict=True) if p != c)
+            self._burst(COMMAND_CLAMPED, True, f"clamped to the demand {demand:.0f} Pa", offending)
+        else:
+            self._burst(COMMAND_CLAMPED, False, "", 0.0)
         self._command = clamped
         self._mode = (
-            tuple(int(m) for m in mode) if mode is not None else (MODE_APPLY,) * self.n_axles
+            tuple([int(m) for m in mode]) if mode is not None else (MODE_APPLY,) * self.n_axles
         )
         return True
 
@@ -232,9 +233,9 @@ def command_problem(
         return None
     if len(mode) != n_axles:
         return f"{len(mode)} valve modes for {n_axles} axle(s)"
-    allowed = ", ".join(f"{k} ({name})" for k, name in VALVE_MODES.items())
     for axle, m in enumerate(mode):
         if m not in VALVE_MODES:
+            allowed = ", ".join(f"{k} ({name})" for k, name in VALVE_MODES.items())
             return f"mode[{axle}] = {m!r} is unknown; allowed: {allowed}"
     return None
 

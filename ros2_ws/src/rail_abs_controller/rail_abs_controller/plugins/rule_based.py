@@ -95,11 +95,14 @@ class SensorCheck:
 
     def _stuck(self, axle: int, t: float, v: float, estimate: list[float]) -> bool:
         """A reading unchanged for stuck_time while the fastest other healthy axle moved."""
-        fastest, others = 0.0, False
+        if v <= self._pulse_speed or v == 0.0:
+            self._still[axle] = None
+            return False
+        fastest, others, faulty = 0.0, False, self.faulty
         for i, e in enumerate(estimate):
-            if i != axle and not self.faulty[i] and (not others or e > fastest):
+            if i != axle and not faulty[i] and (not others or e > fastest):
                 fastest, others = e, True
-        if not others or v <= self._pulse_speed or v == 0.0:
+        if not others:
             self._still[axle] = None
             return False
         still = self._still[axle]
@@ -170,6 +173,7 @@ class RuleBased(Controller):
         self._dv_apply, self._slip_apply = p["dv_apply"], p["slip_apply"]
         self._decel_vent, self._accel_apply = p["decel_vent"], p["accel_apply"]
         self._cutout_speed = cutout
+        self._reference_decel, self._accel_margin = p["reference_decel"], p["accel_margin"]
         self.reset()
 
     def reset(self) -> None:
@@ -188,13 +192,12 @@ class RuleBased(Controller):
         n = self.n_axles
         valid = inp.axle_speed_valid or (True,) * n
         r0 = inp.wheel_radius
-        measured = [w * r0 for w in inp.axle_speed_measured]
-        wheel = tuple(self._check.speeds(inp.t, measured, valid))
+        wheel = tuple(self._check.speeds(inp.t, [w * r0 for w in inp.axle_speed_measured], valid))
         faulty = tuple(self._check.faulty)
         v_ref, dt = self._reference(inp.t, wheel, faulty, inp.acceleration_measured)
         decel = self._wheel_decel(dt, wheel)
         self._last = (inp.t, wheel)
-        slip = tuple(max(v_ref - v, 0.0) / v_ref if v_ref > 0.0 else 0.0 for v in wheel)
+        slip = tuple([max(v_ref - v, 0.0) / v_ref if v_ref > 0.0 else 0.0 for v in wheel])
         demand = inp.demand_pressure
         if v_ref < self._cutout_speed:
             self._mode = [MODE_APPLY] * n
@@ -231,9 +234,9 @@ class RuleBased(Controller):
             self._v_ref = fastest
             return fastest, 0.0
         dt = max(t - self._last[0], 0.0)
-        fall, rise = self.params["reference_decel"], math.inf
+        fall, rise = self._reference_decel, math.inf
         if math.isfinite(accel):  # the accelerometer bounds the train's speed change
-            margin = self.params["accel_margin"]
+            margin = self._accel_margin
             fall = min(fall, max(-accel, 0.0) + margin)
             rise = max(accel, 0.0) + margin
         v_ref = max(fastest, self._v_ref - fall * dt, 0.0)
@@ -243,4 +246,4 @@ class RuleBased(Controller):
     def _wheel_decel(self, dt: float, wheel: tuple[float, ...]) -> tuple[float, ...]:
         if self._last is None or dt <= 0.0:
             return (0.0,) * len(wheel)
-        return tuple((old - new) / dt for old, new in zip(self._last[1], wheel, strict=True))
+        return tuple([(old - new) / dt for old, new in zip(self._last[1], wheel, strict=True)])

@@ -1243,3 +1243,21 @@ def truth_row(TRACK, X, S, F, peaks, row) -> None:
         for j in range(len(values)):
             at_rest = rest and (7 <= j < 18 or j >= 28)  # the creepages, forces, slip speeds
             row[6 + j * n + i] = 0.0 if at_rest else values[j]
+
+
+@_jit
+def axle_values(X, S, F, out) -> None:
+    """Per axle, the mean spin of its wheels, its larger wheel's longitudinal creepage, its
+    lateral creepage and its larger wheel's resultant (all four zero creepages at rest) into
+    out: n of each, in that order (the controller's input, simulate.controller_input)."""
+    n = X.shape[0]
+    rest = S[S_STOPPED] != 0.0
+    for i in range(n):
+        x, f = X[i], F[i]
+        out[i] = 0.5 * (x[A_WL] + x[A_WR])
+        gx_l, gx_r, gy = f[F_GX_L], f[F_GX_R], f[F_GY]
+        if rest:
+            gx_l = gx_r = gy = 0.0
+        out[n + i] = pymax(gx_l, gx_r)
+        out[2 * n + i] = gy
+        out[3 * n + i] = pymax(math.hypot(gx_l, gy), math.hypot(gx_r, gy))

@@ -131,6 +131,7 @@ class Plant:
         self.command = [0.0] * n
         self.modes = [MODE_APPLY] * n  # valve mode per axle of the latest command (-)
         self._valves = valve_groups(params)
+        self._valve_type = VALVE_TYPES.index(params.valve_type)  # BrakeStatus.VALVE_*
         k = params.axles_per_bogie
         self._bogie = tuple(i // k if params.n_bogies else 0 for i in range(n))
         omega0 = [self.V / params.r0 * ratio for ratio in self._init_lateral()]
@@ -147,6 +148,7 @@ class Plant:
         self._peaks = np.zeros((n, 2, 3))
         self._peaks_found = False
         self._row = np.zeros(kernel.truth_width(n))  # truth()'s row (truth_into)
+        self._values = np.zeros(4 * n)  # axle_values()'s
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -227,6 +229,15 @@ class Plant:
         """Mean spin of each axle's wheels (rad/s)."""
         left, right = self.X[:, kernel.A_WL].tolist(), self.X[:, kernel.A_WR].tolist()
         return [0.5 * (a + b) for a, b in zip(left, right, strict=True)]
+
+    def axle_values(
+        self,
+    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """Per axle: the mean spin of its wheels (rad/s), the larger wheel's longitudinal
+        creepage, the lateral creepage, the larger wheel's resultant (-; 0 at rest)."""
+        kernel.axle_values(self.X, self.S, self.F, self._values)
+        v, n = self._values.tolist(), self.n_axles
+        return tuple(v[:n]), tuple(v[n : 2 * n]), tuple(v[2 * n : 3 * n]), tuple(v[3 * n :])
 
     def _take_sample(self) -> AxleSpeedSample:
         specific_force = self.V_dot + self.params.g * float(self.S[kernel.S_SIN_THETA])
@@ -318,29 +329,19 @@ class Plant:
             a = self._arrays
             kernel.oracle_caps(a.P, a.COND, a.ZONES, a.ENERGY, a.MU0, a.OWN, a.GEO, a.X, a.S, a.F,
                                self._strategy, self._peaks)  # fmt: skip
-        before = self.X[:, kernel.A_ANGLE].tolist() if self._wheels is not None else None
+        wheels = self._wheels
+        before = self.X[:, kernel.A_ANGLE].tolist() if wheels is not None else []
         status = kernel.advance(*self._arrays, self.h, self.n_sub, oracle, self._turns)
         if status != kernel.STATUS_OK:
             raise IntegrationError(f"non-finite state at t = {self.t}: V = {self.V}, s = {self.s}")
-        if before is not None:
-            self._rotate(before)
+        if wheels is not None:
+            wheels.turn(self._turns.tolist(), before)  # their edges over the sub-steps
         self._forces = None
         self.k += 1
         self.t = self.k * self.dt
         self._truth = None
         self._peaks_found = False
         self._sample = None if self._sensors.ideal else self._take_sample()
-
-    def _rotate(self, before: list[float]) -> None:
-        """The toothed wheels' edges over the period's turning sub-steps (kernel.advance)."""
-        assert self._wheels is not None
-        n, rotate = self.n_axles, self._wheels.rotate
-        for row in self._turns.tolist():
-            if math.isnan(row[0]):
-                continue
-            after = row[2 : 2 + n]
-            rotate(row[0], row[1], before, after)
-            before = after
 
     def _check_command(self, valve_command: object) -> tuple[float, ...]:
         try:
@@ -385,14 +386,15 @@ class Plant:
         p = self.params
         _, _, demand_pressure = self.scenario.demand_at(self.t, self.s)
         pressure = self.pressure.tolist()
+        gain = p.brake_gain
         return BrakeSample(
             demand_pressure=demand_pressure,
             pressure=tuple(pressure),
             pressure_command=tuple(self.command),
-            torque=tuple(pc * p.brake_gain for pc in pressure),
+            torque=tuple([pc * gain for pc in pressure]),
             valve_mode=tuple(self.modes),
-            air_used=tuple(free_air(drop, p) * 1000.0 for drop in self.vented.tolist()),
-            valve_type=VALVE_TYPES.index(p.valve_type),
+            air_used=tuple([free_air(drop, p) * 1000.0 for drop in self.vented.tolist()]),
+            valve_type=self._valve_type,
         )
 
     def truth(self) -> TruthSample:

@@ -23,10 +23,8 @@ from rail_abs_controller.api import (
     ControllerInput,
     check_truth_access,
     fail_safe,
-    measured_only,
 )
 from rail_abs_controller.errors import PluginNotFoundError
-from rail_abs_sim.model import kernel
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.oracle import OracleParams
 from rail_abs_sim.model.params import VehicleParams
@@ -178,8 +176,8 @@ def run(
         demand_p = scenario.demand_at(t, s)[2]
         if demand_p > 0.0 and math.isnan(t_start_brake):
             t_start_brake, s_start_brake = t, s
-        omega = tuple(plant.axle_omega())
-        creep = _axle_creepages(plant)
+        values = plant.axle_values()
+        omega = values[0]
         if plant.stopped:
             rest_since = plant.stop_time if math.isnan(rest_since) else rest_since
         elif max(omega) <= 0.0:
@@ -196,14 +194,14 @@ def run(
             pressures, modes = hook(t, (demand_p,) * n, demand_p, applying)
             valve_cmd = tuple(pressures)
         else:
-            inp = view(plant, demand_p, creep, omega)
+            inp = view(plant, demand_p, values)
             answer = fail_safe(inp) if unit_failed(scenario, t) else controller.step(inp)
             pressures, modes = hook(t, tuple(answer.pressure), demand_p, tuple(answer.mode))
             valve_cmd = tuple(pressures)
         if observer is not None:
             observer(plant, demand_p, answer, valve_cmd, modes)
         if record:
-            rows.append((t, s, V, plant.V_dot, omega, *creep, tuple(plant.pressure.tolist()),
+            rows.append((t, s, V, plant.V_dot, *values, tuple(plant.pressure.tolist()),
                          valve_cmd, demand_p, tuple(plant.y.tolist()),
                          tuple(plant.psi.tolist())))  # fmt: skip
         if done:
@@ -225,45 +223,33 @@ def run(
     )
 
 
+AxleValues = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]
+
+
 def controller_input(
-    plant: Plant,
-    demand_pressure: float,
-    creep: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None,
-    omega: tuple[float, ...] | None = None,
+    plant: Plant, demand_pressure: float, values: AxleValues | None = None
 ) -> ControllerInput:
     """The ControllerInput of the plant's present state k (creepages: the larger wheel).
 
-    creep and omega may be passed when the caller has them already (_axle_creepages, axle_omega).
+    values: plant.axle_values(), where the caller has them already.
     """
-    cx, cy, cres = creep or _axle_creepages(plant)
-    omega = omega if omega is not None else tuple(plant.axle_omega())
+    omega, cx, cy, cres = values or plant.axle_values()
     speeds, valid, accelerometer = _sensor_fields(plant, omega)
-    return ControllerInput(
-        t=plant.t,
-        step=plant.k,
-        v=plant.V,
-        acceleration=plant.V_dot,
-        demand_pressure=demand_pressure,
-        wheel_radius=plant.params.r0,
-        omega=omega,
-        axle_speed_measured=speeds,
-        creepage_x=cx,
-        creepage_y=cy,
-        slip_resultant=cres,
-        pressure=tuple(plant.pressure.tolist()),
-        axle_speed_valid=valid,
-        acceleration_measured=accelerometer,
-    )
+    return ControllerInput(plant.t, plant.k, plant.V, plant.V_dot, demand_pressure,
+                           plant.params.r0, omega, speeds, cx, cy, cres,
+                           tuple(plant.pressure.tolist()), valid, accelerometer)  # fmt: skip
 
 
 def _measured_input(
-    plant: Plant,
-    demand_pressure: float,
-    creep: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None,
-    omega: tuple[float, ...] | None = None,
+    plant: Plant, demand_pressure: float, values: AxleValues | None = None
 ) -> ControllerInput:
-    """controller_input with truth inputs off: the truth fields NaN."""
-    return measured_only(controller_input(plant, demand_pressure, creep, omega))
+    """controller_input with truth inputs off: the truth fields NaN (api.measured_only)."""
+    omega = values[0] if values is not None else plant.axle_values()[0]
+    speeds, valid, accelerometer = _sensor_fields(plant, omega)
+    nan, blank = math.nan, (math.nan,) * plant.n_axles
+    return ControllerInput(plant.t, plant.k, nan, nan, demand_pressure, plant.params.r0, blank,
+                           speeds, blank, blank, blank, tuple(plant.pressure.tolist()), valid,
+                           accelerometer)  # fmt: skip
 
 
 def _sensor_fields(
@@ -275,22 +261,6 @@ def _sensor_fields(
         return omega, (True,) * len(omega), math.nan
     sample = plant.sensor_sample
     return sample.axle_speed, sample.valid, sample.acceleration if fitted else math.nan
-
-
-def _axle_creepages(plant: Plant) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """Per axle: larger longitudinal creepage, lateral creepage, larger resultant."""
-    if plant.stopped:
-        zeros = (0.0,) * plant.n_axles
-        return zeros, zeros, zeros
-    F = plant.F
-    gx_l, gx_r = F[:, kernel.F_GX_L].tolist(), F[:, kernel.F_GX_R].tolist()
-    gy = F[:, kernel.F_GY].tolist()
-    cx = tuple(r if r > left else left for left, r in zip(gx_l, gx_r, strict=True))
-    cres = []
-    for left, r, y in zip(gx_l, gx_r, gy, strict=True):
-        res_l, res_r = math.hypot(left, y), math.hypot(r, y)
-        cres.append(res_r if res_r > res_l else res_l)
-    return cx, tuple(gy), tuple(cres)
 
 
 def _end_reason(plant: Plant, stop_speed: float, distance: float | None, s0: float) -> str:

@@ -83,6 +83,18 @@ class ToothedWheels:
                 tooth += 1
             self._next[i] = tooth
 
+    def turn(self, turns: list[list[float]], angles0: list[float]) -> None:
+        """The edges of a control period's sub-steps: each row of turns is (t0, t1, the axles'
+        angles after it), t0 NaN where the axles did not turn; angles0 those before the first."""
+        n = len(angles0)
+        before = angles0
+        for row in turns:
+            if math.isnan(row[0]):
+                continue
+            after = row[2 : 2 + n]
+            self.rotate(row[0], row[1], before, after)
+            before = after
+
     def measure(self, t: float) -> tuple[list[float], list[bool]]:
         """Each axle's speed (rad/s) and validity at the sample time t (s)."""
         start = t - self.window
