@@ -16,9 +16,9 @@ from rail_abs_controller.api import (
 )
 from rail_abs_controller.errors import ControllerParameterError, TruthAccessError
 from rail_abs_controller.plugins.rule_based import RuleBased
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.sensors import SensorParams
-from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.simulate import controller_view, run
 from support.graph_run import SCENARIOS
 
@@ -83,7 +83,7 @@ def test_the_in_process_measured_view_is_measured_only_of_the_full_input():
         demand = scenario.demand_at(plant.t, plant.s)[2]
         assert repr(blind(plant, demand)) == repr(measured_only(full(plant, demand)))
         plant.advance((demand,) * plant.n_axles, None, demand)
-    assert plant.V < scenario.v0  # it braked
+    assert scenario.v0 > plant.V  # it braked
 
 
 def test_a_cable_break_is_found_at_the_next_sample_and_its_valve_held_at_the_demand():

@@ -124,7 +124,9 @@ class _Recorder:
         self.topics = {topic: _Topic(names) for topic, names in _NAMES.items()}
         self._valves: ValveState | None = None  # the supervision of the period ending at t_k
         self._pending: ValveState | None = None  # that of the period starting at t_k
-        self._idle = ((0.0,) * n_axles, (0,) * n_axles, ())  # before any: vent_time, supervision
+        # before any supervision: vent_time, supervision and events
+        self._idle: tuple[Any, Any, tuple[dict[str, Any], ...]] = ((0.0,) * n_axles,
+                                                                   (0,) * n_axles, ())  # fmt: skip
         self.instance: Any = None  # the controller (None: ABS off)
         self.controller = ""  # the controller's NAME, AbsStatus.controller
         self.threshold = math.nan  # its threshold() and hysteresis(), as the host reports them
