@@ -3,6 +3,7 @@ supervision (jumps, no pulse at speed, stuck readings) with its fail-safe."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -69,6 +70,17 @@ def test_measured_only_leaves_no_truth_field():
         value = getattr(blind, name)
         assert all(math.isnan(x) for x in (value if isinstance(value, tuple) else (value,)))
     assert blind.axle_speed_measured == truthful.axle_speed_measured
+
+
+def test_an_input_of_its_values_is_the_input_init_builds_and_stays_frozen():
+    inp = sample(0.5, [20.0, 19.0, 20.0, 20.0], valid=[True, False, True, True], accel=-1.1)
+    values = [getattr(inp, name) for name in inp.__dataclass_fields__]
+    built = ControllerInput.of(*values)
+    assert built == inp and repr(built) == repr(inp) and type(built) is ControllerInput
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.v = 1.0  # type: ignore[misc]
+    with pytest.raises(ValueError, match="shorter"):
+        ControllerInput.of(*values[:-1])  # every field, the defaulted ones too
 
 
 def test_the_in_process_measured_view_is_measured_only_of_the_full_input():

@@ -68,6 +68,17 @@ class ControllerInput:
     # the longitudinal accelerometer (m/s^2); NaN where none is fitted or read; "sensors"
     acceleration_measured: float = math.nan
 
+    @classmethod
+    def of(cls, *values: Any) -> ControllerInput:
+        """The input of every field's value, in order: the value ControllerInput(*values)
+        builds (equal, as immutable), in half its time (the in-process runner's every step)."""
+        inp = object.__new__(cls)
+        inp.__dict__.update(zip(_INPUT_FIELDS, values, strict=True))
+        return inp
+
+
+_INPUT_FIELDS = tuple(ControllerInput.__dataclass_fields__)
+
 
 FAULT_FAILED = 4  # AbsStatus.FAULT_FAILED: the unit failed (a scenario's controller_failure)
 

@@ -1247,17 +1247,20 @@ def truth_row(TRACK, X, S, F, peaks, row) -> None:
 
 @_jit
 def axle_values(X, S, F, out) -> None:
-    """Per axle, the mean spin of its wheels, its larger wheel's longitudinal creepage, its
-    lateral creepage and its larger wheel's resultant (all four zero creepages at rest) into
-    out: n of each, in that order (the controller's input, simulate.controller_input)."""
+    """What a controller's input reads of the state into out: the speed and the acceleration,
+    then n each per axle: the mean spin of its wheels, its larger wheel's longitudinal
+    creepage, its lateral creepage, its larger wheel's resultant (the creepages zero at rest)
+    and its cylinder pressure (simulate.controller_input)."""
     n = X.shape[0]
     rest = S[S_STOPPED] != 0.0
+    out[0], out[1] = S[S_V], S[S_V_DOT]
     for i in range(n):
         x, f = X[i], F[i]
-        out[i] = 0.5 * (x[A_WL] + x[A_WR])
+        out[2 + i] = 0.5 * (x[A_WL] + x[A_WR])
         gx_l, gx_r, gy = f[F_GX_L], f[F_GX_R], f[F_GY]
         if rest:
             gx_l = gx_r = gy = 0.0
-        out[n + i] = pymax(gx_l, gx_r)
-        out[2 * n + i] = gy
-        out[3 * n + i] = pymax(math.hypot(gx_l, gy), math.hypot(gx_r, gy))
+        out[2 + n + i] = pymax(gx_l, gx_r)
+        out[2 + 2 * n + i] = gy
+        out[2 + 3 * n + i] = pymax(math.hypot(gx_l, gy), math.hypot(gx_r, gy))
+        out[2 + 4 * n + i] = x[A_P]

@@ -43,7 +43,12 @@ from rail_abs_sim.model.sensors import AxleSpeedSample, SensorModel
 from rail_abs_sim.model.vehicle import axle_positions
 from rail_abs_sim.model.wheelset import WheelsetForces, nadal_limit
 
-__all__ = ["Plant"]
+__all__ = ["AxleValues", "Plant"]
+
+Axles = tuple[float, ...]
+# Plant.axle_values(): V, V_dot, then per axle omega, creepage_x, creepage_y, slip_resultant and
+# the cylinder pressure
+AxleValues = tuple[float, float, Axles, Axles, Axles, Axles, Axles]
 
 
 def _column(index: int) -> property:
@@ -148,7 +153,7 @@ class Plant:
         self._peaks = np.zeros((n, 2, 3))
         self._peaks_found = False
         self._row = np.zeros(kernel.truth_width(n))  # truth()'s row (truth_into)
-        self._values = np.zeros(4 * n)  # axle_values()'s
+        self._values = np.zeros(2 + 5 * n)  # axle_values()'s
         self._evaluate()
         self._sample: AxleSpeedSample | None = self._take_sample()
 
@@ -230,14 +235,16 @@ class Plant:
         left, right = self.X[:, kernel.A_WL].tolist(), self.X[:, kernel.A_WR].tolist()
         return [0.5 * (a + b) for a, b in zip(left, right, strict=True)]
 
-    def axle_values(
-        self,
-    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-        """Per axle: the mean spin of its wheels (rad/s), the larger wheel's longitudinal
-        creepage, the lateral creepage, the larger wheel's resultant (-; 0 at rest)."""
+    def axle_values(self) -> AxleValues:
+        """What a controller's input reads of the present state: the speed (m/s) and the
+        acceleration (m/s^2), then per axle the mean spin of its wheels (rad/s), the larger
+        wheel's longitudinal creepage, the lateral creepage, the larger wheel's resultant (-;
+        0 at rest) and the cylinder pressure (Pa)."""
         kernel.axle_values(self.X, self.S, self.F, self._values)
         v, n = self._values.tolist(), self.n_axles
-        return tuple(v[:n]), tuple(v[n : 2 * n]), tuple(v[2 * n : 3 * n]), tuple(v[3 * n :])
+        return (v[0], v[1], tuple(v[2 : 2 + n]), tuple(v[2 + n : 2 + 2 * n]),
+                tuple(v[2 + 2 * n : 2 + 3 * n]), tuple(v[2 + 3 * n : 2 + 4 * n]),
+                tuple(v[2 + 4 * n :]))  # fmt: skip
 
     def _take_sample(self) -> AxleSpeedSample:
         specific_force = self.V_dot + self.params.g * float(self.S[kernel.S_SIN_THETA])

@@ -28,7 +28,7 @@ from rail_abs_controller.errors import PluginNotFoundError
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.oracle import OracleParams
 from rail_abs_sim.model.params import VehicleParams
-from rail_abs_sim.model.plant import Plant
+from rail_abs_sim.model.plant import AxleValues, Plant
 from rail_abs_sim.model.scenario import Scenario
 
 Modes = tuple[int, ...]
@@ -177,7 +177,7 @@ def run(
         if demand_p > 0.0 and math.isnan(t_start_brake):
             t_start_brake, s_start_brake = t, s
         values = plant.axle_values()
-        omega = values[0]
+        omega = values[2]
         if plant.stopped:
             rest_since = plant.stop_time if math.isnan(rest_since) else rest_since
         elif max(omega) <= 0.0:
@@ -201,7 +201,7 @@ def run(
         if observer is not None:
             observer(plant, demand_p, answer, valve_cmd, modes)
         if record:
-            rows.append((t, s, V, plant.V_dot, *values, tuple(plant.pressure.tolist()),
+            rows.append((t, s, V, plant.V_dot, *values[2:],
                          valve_cmd, demand_p, tuple(plant.y.tolist()),
                          tuple(plant.psi.tolist())))  # fmt: skip
         if done:
@@ -223,9 +223,6 @@ def run(
     )
 
 
-AxleValues = tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]
-
-
 def controller_input(
     plant: Plant, demand_pressure: float, values: AxleValues | None = None
 ) -> ControllerInput:
@@ -233,22 +230,22 @@ def controller_input(
 
     values: plant.axle_values(), where the caller has them already.
     """
-    omega, cx, cy, cres = values or plant.axle_values()
+    v, acceleration, omega, cx, cy, cres, pressure = values or plant.axle_values()
     speeds, valid, accelerometer = _sensor_fields(plant, omega)
-    return ControllerInput(plant.t, plant.k, plant.V, plant.V_dot, demand_pressure,
-                           plant.params.r0, omega, speeds, cx, cy, cres,
-                           tuple(plant.pressure.tolist()), valid, accelerometer)  # fmt: skip
+    return ControllerInput.of(plant.t, plant.k, v, acceleration, demand_pressure, plant.params.r0,
+                           omega, speeds, cx, cy, cres, pressure, valid,
+                           accelerometer)  # fmt: skip
 
 
 def _measured_input(
     plant: Plant, demand_pressure: float, values: AxleValues | None = None
 ) -> ControllerInput:
     """controller_input with truth inputs off: the truth fields NaN (api.measured_only)."""
-    omega = values[0] if values is not None else plant.axle_values()[0]
+    _, _, omega, _, _, _, pressure = values or plant.axle_values()
     speeds, valid, accelerometer = _sensor_fields(plant, omega)
     nan, blank = math.nan, (math.nan,) * plant.n_axles
-    return ControllerInput(plant.t, plant.k, nan, nan, demand_pressure, plant.params.r0, blank,
-                           speeds, blank, blank, blank, tuple(plant.pressure.tolist()), valid,
+    return ControllerInput.of(plant.t, plant.k, nan, nan, demand_pressure, plant.params.r0, blank,
+                           speeds, blank, blank, blank, pressure, valid,
                            accelerometer)  # fmt: skip
 
 
