@@ -3,7 +3,7 @@
 The same minimal loop of contact arithmetic per axle and sub-step (bench_model.floor_contact:
 Kalker's forces, falling friction, Polach saturation and an implicit spin update of both wheels)
 timed three ways in one run:
-- compiled by numba in nopython mode (the kernel's compiler, model/kernel.py);
+- compiled by numba in nopython mode (the kernel's compiler, model/kernel/);
 - compiled by Cython from a typed .pyx of the same loop, where Cython is installed (it is not a
   dependency of the bench: `pip install cython` in the venv to measure it);
 - interpreted by CPython, the baseline.

@@ -38,9 +38,9 @@ Polach saturation and an implicit spin update of both wheels, in one minimal num
 kernel does more per sub-step: it evaluates every wheelset's forces twice (the load transfer's
 fixed point), finds the bogie frames, the flange contact, the track and the adhesion at each
 axle's own position and the cleaning cells. At 100 Hz the kernel's ten sub-steps per call
-outweigh the Python around it; at 1 kHz that Python sets the pace: the command's checks and the
-valves' targets in `Plant.advance`, the truth state and the sensor sample, the controller's input
-and the controller (docs/model.md, section 14).""",
+outweigh the Python around it; at 1 kHz that Python sets the pace: the calls into the kernel
+(numba's dispatch of their arrays), the command's checks and the valves' targets in
+`Plant.advance`, the controller's input and the controller (docs/model.md, section 14).""",
     ),
     (
         "The choice of compiler",
@@ -48,17 +48,18 @@ and the controller (docs/model.md, section 14).""",
         """The same floor loop, per axle and sub-step. Cython is measured where it is installed
 (`pip install cython==3.3.1` in the venv; it is not a dependency). Where the two give the loop
 the same speed, numba is the kernel's compiler for what it keeps: the kernel's functions stay
-plain Python (`model/kernel.py`), readable and runnable interpreted, compiled without a C build
+plain Python (`model/kernel/`), readable and runnable interpreted, compiled without a C build
 step of their own, and numba is imported only by a process that steps the plant; setup.sh
 warms its cache once per build.""",
     ),
     (
         "Batteries and sweeps",
         ["bench_wsp_test.py", "--graph", "0"],
-        """The battery's runs spend most of their time in Python at every control step, not in the
-kernel: the truth state (built every step, for the recording and the metrics, with every
-wheel's peak search), the in-process recording of every topic, the oracle's caps, the toothed
-wheels' edges and the supervision.""",
+        """Each of the battery's runs is recorded in process as the graph would record it
+(`analysis.in_process.record_run`), for the metrics: per control step, on top of the run, the
+truth row (with every wheel's peak search), the sensor sample, the brake status and its
+supervision. The embedded cluster's start-up, each worker's loading of the compiled kernel and
+the scorecard's plots come on top of the runs themselves.""",
     ),
     ("", ["bench_sweep.py", "--repeat", "1", "--example"], ""),
 )

@@ -1,5 +1,5 @@
 """The installed model's Python shell is compiled with mypyc (setup.py) around the numba kernel
-(model/kernel.py, which mypyc must leave alone), and gives the results of its source.
+(the package model/kernel/, which mypyc must leave alone), and gives the results of its source.
 
 Both runs go through subprocesses: one imports the installed package (compiled), the other the
 package's source tree put first on the path (pure Python). Every array of every run must agree

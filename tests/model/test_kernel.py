@@ -144,3 +144,25 @@ def test_the_forces_record_names_the_kernels_columns_in_order():
     row = np.arange(float(kernel.N_FORCES))
     record = WheelsetForces(row)
     assert [getattr(record, name) for name in kernel.F_NAMES] == row.tolist()
+
+
+def test_the_cache_folder_follows_every_kernel_module(tmp_path, monkeypatch):
+    """numba checks a cached function against its own file only; the kernel's cache folder is
+    named by the digest of all its modules, so that an edit to a callee's module (not the
+    caller's) still compiles the caller afresh."""
+    import shutil  # noqa: PLC0415
+
+    from rail_abs_sim.model.kernel import jit  # noqa: PLC0415
+
+    copy = tmp_path / "kernel"
+    shutil.copytree(jit.HERE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(jit, "HERE", copy)
+    first = jit.cache_dir()
+    assert first.parent == copy / "__pycache__" and first.name.startswith("numba-")
+    forces = copy / "forces.py"
+    text = forces.read_text()
+    forces.write_text(text + "\n# an edit\n")
+    assert jit.cache_dir() != first
+    forces.write_text(text)
+    assert jit.cache_dir() == first
+    assert jit.cache_dir(str(tmp_path / "elsewhere")) == tmp_path / "elsewhere" / first.name

@@ -10,8 +10,8 @@ except ImportError:  # e.g. a ROS install without mypy: the model stays pure Pyt
     mypycify = None
 
 PACKAGE = "rail_abs_sim"
-# The model's Python around its numba kernel (model/kernel.py, which stays Python for numba),
-# compiled with mypyc from these same sources: the results are the same to the bit
+# The model's Python around its numba kernel (the package model/kernel/, which stays Python for
+# numba), compiled with mypyc from these same sources: the results are the same to the bit
 # (tests/model/test_compiled.py). The .py files are installed alongside; RAIL_ABS_PURE_PYTHON=1
 # builds without compiling.
 COMPILED = [

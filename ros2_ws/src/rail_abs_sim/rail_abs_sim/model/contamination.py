@@ -70,7 +70,7 @@ class CleaningParams:
 
 class Contamination:
     """The zones' cells on both rails and the energy each has taken, in the kernel's flat
-    arrays (kernel.py: ZONES, ENERGY, MU0 and each wheel's OWN), which the plant advances."""
+    arrays (the kernel's: ZONES, ENERGY, MU0 and each wheel's OWN), which the plant advances."""
 
     def __init__(
         self,

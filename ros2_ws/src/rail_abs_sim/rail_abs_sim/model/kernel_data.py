@@ -1,4 +1,4 @@
-"""The kernel's arrays (kernel.py) from the model's objects: the vehicle's parameters, the
+"""The kernel's arrays (model/kernel/) from the model's objects: the vehicle's parameters, the
 track, the adhesion map and the contaminated rail."""
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def conditions(
 
 
 class ModelArrays(NamedTuple):
-    """Every array a kernel entry takes, in its order (kernel.py's layout): pass as *arrays."""
+    """Every array a kernel entry takes, in its order (kernel/layout.py): pass as *arrays."""
 
     P: np.ndarray
     TRACK: np.ndarray

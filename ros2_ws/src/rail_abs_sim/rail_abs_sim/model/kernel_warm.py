@@ -1,13 +1,15 @@
 """Compile the plant kernel into numba's on-disk cache (scripts/setup.sh runs it after a build),
 so that no run, node or Dask worker on this install pays for compiling: a few steps of the
-shipped paper and contaminated-coach scenarios, plain, under the oracle and with independently
-rotating wheels, and the readable rhs.
+shipped paper and contaminated-coach scenarios, plain, under the oracle (acting and not) and
+with independently rotating wheels, their truth, the controller's input and the readable rhs.
+The caches of earlier kernel sources (other digests, kernel/jit.py's cache_dir) are removed.
 
 Usage: python -m rail_abs_sim.model.kernel_warm [SCENARIO_DIR]  (default: the source tree's)
 """
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -15,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from rail_abs_sim.model.dynamics import rhs
+from rail_abs_sim.model.kernel.jit import cache_dir
 from rail_abs_sim.model.oracle import OracleParams
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario, scenario_dir
@@ -31,18 +34,29 @@ def warm(folder: Path) -> float:
         Plant.from_scenario(paper),
         Plant.from_scenario(coach),
         Plant(coach.params, coach, peak_hold=OracleParams()),
+        Plant(coach.params, coach, peak_hold=OracleParams(act=False)),
         Plant(loose, coach.replace(params=loose)),
     )
     for plant in plants:
         for _ in range(3):
             plant.step([3.0e5] * plant.n_axles)
         plant.truth()
+        plant.axle_values()
         rhs(0.0, plant.state_vector(), np.zeros(plant.n_axles), plant.context)
     return time.perf_counter() - t0
 
 
+def remove_stale() -> None:
+    """Remove numba's caches of other kernel sources than these (the default cache folder)."""
+    current = cache_dir()
+    for old in current.parent.glob("numba-*"):
+        if old != current:
+            shutil.rmtree(old, ignore_errors=True)
+
+
 def main() -> int:
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else scenario_dir()
+    remove_stale()
     print(f"rail_abs_sim: plant kernel ready ({warm(folder):.1f} s)", file=sys.stderr)
     return 0
 

@@ -1,5 +1,5 @@
 """The stepper Plant: advances the model's equations one control period at a time, in the
-compiled kernel (kernel.py), and gives its outputs (outputs.py).
+compiled kernel (model/kernel/), and gives its outputs (outputs.py).
 
 Numerics (docs/model.md section 10): the kernel advances with a semi-implicit (linearised
 implicit Euler) scheme per sub-step h <= max_substep. The spin and speed equations are solved
