@@ -110,8 +110,8 @@ class Plant:
         peak_hold: OracleParams | None = None,
     ) -> None:
         self.params = params
-        # the oracle's brake (its caps, kernel.cylinders; model/oracle.py); None: the cylinders as
-        # commanded
+        # the oracle's brake (its caps, kernel.oracle_caps and kernel.cylinders; model/oracle.py);
+        # None: the cylinders as commanded. _strategy: the kernel's ORACLE array of it
         self.peak_hold = peak_hold
         self._strategy = None if peak_hold is None else strategy_array(peak_hold)
         self.scenario = scenario
@@ -149,7 +149,7 @@ class Plant:
         self._truth: TruthSample | None = None  # truth() of the present step, once built
         self._forces: list[WheelsetForces] | None = None  # forces of the present step
         # each wheel's (mu0, peak coefficient, its creepage) at the present t_k, once found
-        # (_wheel_peak): the truth's available adhesion and the oracle's caps share it
+        # (_find_peaks): the truth's available adhesion and the oracle's caps share it
         self._peaks = np.zeros((n, 2, 3))
         self._peaks_found = False
         self._row = np.zeros(kernel.truth_width(n))  # truth()'s row (truth_into)
