@@ -81,6 +81,7 @@ build_workspace() {
   rm -rf "$WS/build/rail_abs_sim"
   if [ -d "$WS/install/rail_abs_sim" ]; then
     find "$WS/install/rail_abs_sim" -name '*.so' -delete
+    remove_stale_modules
   fi
   (
     # shellcheck disable=SC1091
@@ -92,6 +93,17 @@ build_workspace() {
   ) || die "colcon build failed; full log in $STAMPS/colcon.log"
   warm_kernel
   stamp_set build "$want"
+}
+
+remove_stale_modules() {
+  # the installed .py files of modules the sources no longer have: colcon leaves them in place
+  local site installed
+  for site in "$WS"/install/rail_abs_sim/lib/python3*/site-packages/rail_abs_sim; do
+    [ -d "$site" ] || continue
+    while IFS= read -r installed; do
+      [ -f "$WS/src/rail_abs_sim/rail_abs_sim/$installed" ] || rm -f "$site/$installed"
+    done < <(cd "$site" && find . -name '*.py' -not -path '*/__pycache__/*')
+  done
 }
 
 warm_kernel() {
