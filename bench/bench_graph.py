@@ -1,8 +1,10 @@
 """Benchmark of the node graph (not a test). Run after `source env.sh`:
 
-    python bench/bench_graph.py [--round-trips 2000] [--scenario FILE] [--lockstep-only]
+    python bench/bench_graph.py [--round-trips 2000] [--scenario FILE ...] [--lockstep-only]
+                                [--json FILE]
 
-Prints, each measured in this run:
+Prints, for each scenario (the paper's and the four-axle coach's by default), each measured in
+this run:
 1. the lock-step real-time factor of the paper's stop at 100 Hz with the recorder on: simulated
    stop time over the wall time of the plant's step loop (from its "running" to its "run over"
    log line), and over the runner's whole wall time, start-up included; median, min and max of
@@ -16,8 +18,9 @@ Prints, each measured in this run:
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
 
---scenario runs another scenario instead of the paper's (coach_emergency_160.yaml: four axles);
---lockstep-only measures items 1 and 2 with the default scheduler only.
+--scenario names the scenarios measured instead; --lockstep-only measures items 1 and 2 with the
+default scheduler only; --json writes the lock-step figures with the default scheduler, against
+their goals, for bench/write_benchmarks.py.
 
 Items 1, 2 and 4 are measured twice: with the default scheduler, and with the plant and the
 controller at SCHED_FIFO and the recorder one below (`run_scenario --sched-priority`,
@@ -43,6 +46,7 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+from figures import Figures
 
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.graph import isolated_env
@@ -52,8 +56,9 @@ from rail_abs_sim.model.simulate import run as run_in_process
 from rail_abs_sim.runner import fifo_refusal
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "ros2_ws/src/rail_abs_sim/scenarios/paper.yaml"
-SCENARIO = [PAPER]  # the scenario measured: --scenario replaces it
+SCENARIOS = ROOT / "ros2_ws/src/rail_abs_sim/scenarios"
+DEFAULT_SCENARIOS = (SCENARIOS / "paper.yaml", SCENARIOS / "coach_emergency_160.yaml")
+SCENARIO = [DEFAULT_SCENARIOS[0]]  # the scenario being measured
 STAMP = re.compile(r"\[(\d+\.\d+)\] \[plant\]: (running|run over)")
 
 
@@ -177,12 +182,12 @@ def sched_args(priority: int) -> tuple[str, ...]:
 
 
 def lockstep_report(
-    tmp: Path, args: argparse.Namespace, compute: float, priority: int
+    tmp: Path, args: argparse.Namespace, compute: float, priority: int, figures: Figures
 ) -> tuple[Path, float]:
     """Print the lock-step figures with the plant and the controller at a scheduling priority
-    (0: the default scheduler), against ping-pongs with the default scheduler and, for a FIFO
-    run, at its priority too; the ratio's baseline is the faster of them. Returns the last
-    run's folder and the baseline ping-pong's median."""
+    (0: the default scheduler; its figures also into figures), against ping-pongs with the
+    default scheduler and, for a FIFO run, at its priority too; the ratio's baseline is the
+    faster of them. Returns the last run's folder and the baseline ping-pong's median."""
     sched = sched_args(priority)
     baselines = (0, priority) if priority else (0,)
     rts = {p: ping_pong(args.round_trips, 91, p) for p in baselines}
@@ -221,7 +226,21 @@ def lockstep_report(
         f"{' / '.join(scheduler(b) for b in baselines)}: {measured} ms)"
     )
     print(f"  ratio (cycle - in-process step) / ping-pong: {(cycle - compute) / ping_median:.2f}")
+    if not priority:
+        add_figures(figures, sim_time / statistics.median(loops), cycle, ping_median, compute)
     return run, ping_median
+
+
+def add_figures(figures: Figures, factor: float, cycle: float, ping: float, compute: float) -> None:
+    """The scenario's lock-step figures with the default scheduler, against their goals."""
+    name = SCENARIO[0].name
+    figures.add(f"{name}: real-time factor through the graph (lock-step, 100 Hz, recorder on)",
+                f"{factor:.1f}x", ">= 10x", factor >= 10.0)  # fmt: skip
+    figures.add(f"{name}: the cycle over a bare rclpy ping-pong",
+                f"{cycle / ping:.2f} ({cycle * 1e3:.3f} ms over {ping * 1e3:.3f} ms)", "<= 2",
+                cycle / ping <= 2.0)  # fmt: skip
+    figures.add(f"{name}: ... the cycle less the in-process step, over the ping-pong",
+                f"{(cycle - compute) / ping:.2f} (the step {compute * 1e3:.3f} ms)")  # fmt: skip
 
 
 def realtime_report(tmp: Path, ping_median: float, priority: int) -> None:
@@ -247,12 +266,15 @@ def main() -> None:
     parser.add_argument(
         "--sched-priority", type=int, default=10, help="SCHED_FIFO priority of the second pass"
     )
-    parser.add_argument("--scenario", type=Path, default=PAPER, help="the scenario measured")
+    parser.add_argument(
+        "--scenario", type=Path, nargs="+", default=list(DEFAULT_SCENARIOS),
+        help="the scenarios measured",
+    )  # fmt: skip
     parser.add_argument(
         "--lockstep-only", action="store_true", help="items 1 and 2, default scheduler only"
     )
+    parser.add_argument("--json", type=Path, help="write the figures here (write_benchmarks.py)")
     args = parser.parse_args()
-    SCENARIO[0] = args.scenario.resolve()
     cpu = next(
         (
             line.split(":", 1)[1].strip()
@@ -262,41 +284,49 @@ def main() -> None:
         platform.processor(),
     )
     print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
-    print(f"scenario: {SCENARIO[0].name}")
-    with tempfile.TemporaryDirectory() as tmp_name:
-        tmp = Path(tmp_name)
-        compute = in_process_step()
-        print("default scheduler:")
-        run, ping_median = lockstep_report(tmp, args, compute, 0)
-        if args.lockstep_only:
-            return
-        sim_time = float(read_bag(run / "bag")["/rail/truth/state"].t[-1])
-        _, wall, _ = graph_run(tmp / "whole", "lockstep", 92)
-        print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
-        every, _, _ = lockstep_runs(tmp, args.repeat, "every", "--driver-every-step")
-        print(
-            "  ... driver answering every state (--driver-every-step): "
-            f"{spread([sim_time / loop for loop in every])}"
-        )
-        replay_wall = replay(run / "bag", tmp / "replay", 94)
-        print(
-            f"lock-step playback into bang_bang: {sim_time / replay_wall:.2f}x real time "
-            f"(whole replay_bag run, start-up included: {replay_wall:.2f} s)"
-        )
-        realtime_report(tmp, ping_median, 0)
-        priority = args.sched_priority
-        if not priority:
-            return
-        if (refusal := fifo_refusal(priority)) is not None:
-            print(f"SCHED_FIFO {priority}: not measured, refused here ({refusal})")
-            return
-        print(
-            f"plant and controller at SCHED_FIFO {priority}, recorder one below "
-            f"(--sched-priority {priority}); ping-pongs with the default scheduler and at "
-            "that priority, both ends:"
-        )
-        _, ping_median = lockstep_report(tmp, args, compute, priority)
-        realtime_report(tmp, ping_median, priority)
+    figures = Figures()
+    for scenario in args.scenario:
+        SCENARIO[0] = scenario.resolve()
+        print(f"scenario: {SCENARIO[0].name}")
+        with tempfile.TemporaryDirectory() as tmp_name:
+            measure(Path(tmp_name), args, figures)
+    figures.write(args.json)
+
+
+def measure(tmp: Path, args: argparse.Namespace, figures: Figures) -> None:
+    """Every item of the module's docstring for the scenario SCENARIO[0] names."""
+    compute = in_process_step()
+    print("default scheduler:")
+    run, ping_median = lockstep_report(tmp, args, compute, 0, figures)
+    if args.lockstep_only:
+        return
+    sim_time = float(read_bag(run / "bag")["/rail/truth/state"].t[-1])
+    _, wall, _ = graph_run(tmp / "whole", "lockstep", 92)
+    print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
+    every, _, _ = lockstep_runs(tmp, args.repeat, "every", "--driver-every-step")
+    print(
+        "  ... driver answering every state (--driver-every-step): "
+        f"{spread([sim_time / loop for loop in every])}"
+    )
+    replay_wall = replay(run / "bag", tmp / "replay", 94)
+    print(
+        f"lock-step playback into bang_bang: {sim_time / replay_wall:.2f}x real time "
+        f"(whole replay_bag run, start-up included: {replay_wall:.2f} s)"
+    )
+    realtime_report(tmp, ping_median, 0)
+    priority = args.sched_priority
+    if not priority:
+        return
+    if (refusal := fifo_refusal(priority)) is not None:
+        print(f"SCHED_FIFO {priority}: not measured, refused here ({refusal})")
+        return
+    print(
+        f"plant and controller at SCHED_FIFO {priority}, recorder one below "
+        f"(--sched-priority {priority}); ping-pongs with the default scheduler and at "
+        "that priority, both ends:"
+    )
+    _, ping_median = lockstep_report(tmp, args, compute, priority, Figures())
+    realtime_report(tmp, ping_median, priority)
 
 
 if __name__ == "__main__":

@@ -4,10 +4,10 @@ with the machine and the command that measured it.
 Usage:  source env.sh; python bench/write_benchmarks.py [--suite SUITE.json] [--figures DIR]
                                                         [--reuse]
 
-It runs bench_model, bench_kernel_choice, bench_wsp_test and bench_sweep (about eight minutes on
-2 cores), each writing its figures as JSON into DIR (a temporary folder by default); --reuse
-renders from the JSON already in DIR. The suite's time takes as long as the suite: measure it
-with `python bench/bench_suite.py --json SUITE.json` and pass that file.
+It runs bench_model, bench_kernel_choice, bench_wsp_test, bench_sweep and bench_graph (about
+nine minutes on 2 cores), each writing its figures as JSON into DIR (a temporary folder by
+default); --reuse renders from the JSON already in DIR. The suite's time takes as long as the
+suite: measure it with `python bench/bench_suite.py --json SUITE.json` and pass that file.
 """
 
 from __future__ import annotations
@@ -62,6 +62,16 @@ supervision. The embedded cluster's start-up, each worker's loading of the compi
 the scorecard's plots come on top of the runs themselves.""",
     ),
     ("", ["bench_sweep.py", "--repeat", "1", "--example"], ""),
+    (
+        "The node graph",
+        ["bench_graph.py", "--lockstep-only", "--repeat", "2", "--round-trips", "1500"],
+        """Lock-step at 100 Hz with the recorder on, the default scheduler; the real-time factor is
+the plant's step loop's (from its "running" to its "run over"), the median of the runs. The
+ping-pong is a bare rclpy round trip between two processes (`bench/pingpong.py`), measured in
+the same run. A lock-step cycle carries the plant's truth state, sensors and brake status to the
+controller and its command back, through DDS, with the recorder taking every message on the
+same two cores.""",
+    ),
 )
 
 
