@@ -5,7 +5,7 @@
 
 Prints, for each scenario (the paper's and the four-axle coach's by default), each measured in
 this run:
-1. the lock-step real-time factor of the paper's stop at 100 Hz with the recorder on: simulated
+1. the lock-step real-time factor of the scenario's stop at 100 Hz with the recorder on: simulated
    stop time over the wall time of the plant's step loop (from its "running" to its "run over"
    log line), and over the runner's whole wall time, start-up included; median, min and max of
    --repeat runs, and the same for a driver that answers every state (--driver-every-step);

@@ -107,7 +107,7 @@ remove_stale_modules() {
 }
 
 warm_kernel() {
-  # numba compiles the plant kernel into its cache next to the installed module
+  # numba compiles the plant kernel into its cache in the installed package (model/kernel/)
   (
     # shellcheck disable=SC1091
     source "$ROOT/scripts/venv_env.sh"

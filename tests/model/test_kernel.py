@@ -13,7 +13,9 @@ from hypothesis import strategies as st
 
 from rail_abs_sim.model import kernel, kernel_data
 from rail_abs_sim.model.adhesion import CONDITIONS
+from rail_abs_sim.model.errors import InputError
 from rail_abs_sim.model.params import preset
+from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import load_scenario
 from rail_abs_sim.model.wheelset import WheelsetForces
 
@@ -166,3 +168,83 @@ def test_the_cache_folder_follows_every_kernel_module(tmp_path, monkeypatch):
     forces.write_text(text)
     assert jit.cache_dir() == first
     assert jit.cache_dir(str(tmp_path / "elsewhere")) == tmp_path / "elsewhere" / first.name
+
+
+def _truth_against_arrays(plant) -> None:
+    """Each of the truth's fields against the arrays it is read from, by name."""
+    truth, X, F = plant.truth(), plant.X, plant.F
+    rest = plant.stopped
+    from_x = {"axle_curvature": kernel.A_KAPPA, "y": kernel.A_Y, "y_dot": kernel.A_YD,
+              "psi": kernel.A_PSI, "psi_dot": kernel.A_PSID, "omega_left": kernel.A_WL,
+              "omega_right": kernel.A_WR}  # fmt: skip
+    for name, col in from_x.items():
+        assert getattr(truth, name) == tuple(X[:, col].tolist()), name
+    moving = {"creepage_x_left": kernel.F_GX_L, "creepage_x_right": kernel.F_GX_R,
+              "creepage_y": kernel.F_GY, "force_x_left": kernel.F_FXT_L,
+              "force_y_right": kernel.F_FYT_R, "slip_speed_left": kernel.F_W_L}  # fmt: skip
+    for name, col in moving.items():
+        expected = (0.0,) * plant.n_axles if rest else tuple(F[:, col].tolist())
+        assert getattr(truth, name) == expected, name
+    always = {"normal_force_left": kernel.F_N_L, "wheel_load_right": kernel.F_LOAD_R,
+              "y_q_left": kernel.F_Y_Q_L}  # fmt: skip
+    for name, col in always.items():
+        assert getattr(truth, name) == tuple(F[:, col].tolist()), name
+    resultant = [
+        0.0 if rest else math.hypot(a, b)
+        for a, b in zip(F[:, kernel.F_GX_R], F[:, kernel.F_GY], strict=True)
+    ]
+    assert truth.creepage_resultant_right == pytest.approx(resultant, rel=1e-15, abs=0.0)
+    assert truth.mu_available_right == tuple(plant._peaks[:, 1, 1].tolist())
+    assert (truth.s, truth.v) == (plant.s, plant.V)
+
+
+def test_the_truth_row_reads_each_field_from_its_array_and_zeroes_the_creepages_at_rest():
+    """kernel.truth_row's layout (TRUTH_SCALARS, TRUTH_AXLES, TRUTH_AT_REST) against the
+    arrays, moving on the contaminated coach and standing still."""
+    scenario = load_scenario(SCENARIOS / "coach_contaminated_160.yaml")
+    plant = Plant.from_scenario(scenario)
+    for _ in range(30):
+        plant.step([3.0e5] * plant.n_axles)
+    assert not plant.stopped
+    _truth_against_arrays(plant)
+    standing = Plant.from_scenario(scenario.replace(v0=0.0))
+    assert standing.stopped
+    _truth_against_arrays(standing)
+    # its toothed wheels have given no edge yet: no reading, flagged
+    assert scenario.sensors.teeth > 0
+    assert standing.sensor_sample.axle_speed == (0.0,) * standing.n_axles
+    assert not any(standing.sensor_sample.valid)
+    assert len(kernel.TRUTH_AT_REST) == len(kernel.TRUTH_AXLES)
+    with pytest.raises(InputError, match="truth_into"):
+        plant.truth_into(np.zeros(3))
+
+
+def test_threads_that_call_the_kernel_first_at_once_get_one_set_of_dispatchers(tmp_path):
+    """compile_kernel under threads, in a fresh process: every thread's first call works, the
+    package's names are dispatchers, and numba's cache setting is left as it was."""
+    script = """
+import threading
+import numba
+from rail_abs_sim.model import adhesion, kernel
+before = numba.config.CACHE_DIR
+results, errors = [], []
+def first_call():
+    try:
+        results.append((kernel.pymax(1.0, 2.0), adhesion.falling_friction(0.3, 0.4, 0.1, 2.0)))
+    except Exception as exc:
+        errors.append(repr(exc))
+threads = [threading.Thread(target=first_call) for _ in range(4)]
+for t in threads: t.start()
+for t in threads: t.join()
+assert not errors, errors
+assert len(set(results)) == 1 and len(results) == 4, results
+assert type(kernel.pymax).__name__ == "CPUDispatcher", type(kernel.pymax)
+assert numba.config.CACHE_DIR == before
+print("ok")
+"""
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300, check=False)  # fmt: skip
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]

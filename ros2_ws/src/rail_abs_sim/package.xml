@@ -16,7 +16,7 @@
   <exec_depend>rail_abs_msgs</exec_depend>
   <exec_depend>rail_abs_controller</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-numba</exec_depend>  <!-- the plant kernel, model/kernel.py -->
+  <exec_depend>python3-numba</exec_depend>  <!-- the plant kernel, the package model/kernel/ -->
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

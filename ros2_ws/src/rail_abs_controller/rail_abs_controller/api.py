@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 from typing import Any, ClassVar
 
@@ -77,7 +77,7 @@ class ControllerInput:
         return inp
 
 
-_INPUT_FIELDS = tuple(ControllerInput.__dataclass_fields__)
+_INPUT_FIELDS = tuple(f.name for f in fields(ControllerInput))  # of() relies on no __post_init__
 
 
 FAULT_FAILED = 4  # AbsStatus.FAULT_FAILED: the unit failed (a scenario's controller_failure)

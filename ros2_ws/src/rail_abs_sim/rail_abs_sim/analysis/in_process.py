@@ -248,7 +248,7 @@ def _truth_series(recorder: _Recorder) -> TopicSeries:
     """The truth's series from the recorder's rows, its fields in TruthState's order."""
     rows, n, count = recorder.truth.array(), recorder.n_axles, len(recorder.steps)
     nadal, bogie = recorder.truth_constants
-    m0 = len(kernel.TRUTH_SCALARS)
+    m0 = kernel.TRUTH_OFFSET
     columns: dict[str, np.ndarray] = {
         **{name: rows[:, j].copy() for j, name in enumerate(kernel.TRUTH_SCALARS)},
         **{

@@ -13,6 +13,7 @@ import shutil
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -47,8 +48,12 @@ def warm(folder: Path) -> float:
 
 
 def remove_stale() -> None:
-    """Remove numba's caches of other kernel sources than these (the default cache folder)."""
-    current = cache_dir()
+    """Remove numba's caches of other kernel sources than these (in NUMBA_CACHE_DIR, where it
+    is set)."""
+    import numba  # noqa: PLC0415
+
+    config: Any = numba.config  # its settings are set at run time
+    current = cache_dir(config.CACHE_DIR or None)
     for old in current.parent.glob("numba-*"):
         if old != current:
             shutil.rmtree(old, ignore_errors=True)

@@ -1,7 +1,8 @@
 """The oracle's brake: what a wheel slide protection with the truth and no valve would do on each
 axle (docs/wsp_test.md, "The oracle"). The plant applies it to an oracle run (peak_hold): each
 cylinder's pressure is the lesser of what the driver's demand alone fills it to and the cap
-these functions give, at once, taken at the start of each control period.
+these laws give, at once, taken at the start of each control period. The plant's kernel
+computes the caps (kernel.oracle_caps); the laws below are its functions, re-exported.
 
 Torques are brake torques on one axle (N m), T = p brake_gain (eq 24):
 
@@ -57,7 +58,8 @@ class OracleParams:
                 raise ParameterError(f"oracle.{name}", value, allowed)
 
 
-# the laws, written once in the plant's kernel (which applies them every control period)
+# the laws, written once in the plant's kernel (which applies them every control period);
+# called from Python they run compiled, numba imported at the first call
 peak_torque = kernel.peak_torque  # eq (O1)
 held_torque = kernel.held_torque  # eq (O2)
 slides_through = kernel.slides_through  # eq (O3)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rail_abs_sim.model.kernel import TRUTH_AXLES, TRUTH_SCALARS
+from rail_abs_sim.model.kernel import TRUTH_AXLES, TRUTH_OFFSET, TRUTH_SCALARS
 from rail_abs_sim.model.sensors import AxleSpeedSample
 
 
@@ -65,7 +65,7 @@ class TruthSample:
         sensor_fault: tuple[int, ...],
     ) -> TruthSample:
         """The sample of a truth row (kernel.truth_row's layout, as a list)."""
-        m = len(TRUTH_SCALARS)
+        m = TRUTH_OFFSET
         fields: dict[str, object] = dict(zip(TRUTH_SCALARS, row[:m], strict=True))
         for j, name in enumerate(TRUTH_AXLES):
             fields[name] = tuple(row[m + j * n_axles : m + (j + 1) * n_axles])

@@ -420,6 +420,9 @@ class Plant:
     def truth_into(self, row: np.ndarray) -> None:
         """The truth at the present t_k into row, as kernel.truth_row lays it out (an in-process
         recording keeps these rows; TruthSample reads one)."""
+        if row.shape != self._row.shape or row.dtype != self._row.dtype:
+            msg = f"truth_into: a row of {self._row.shape[0]} floats, not {row.shape} {row.dtype}"
+            raise InputError(msg)
         self._find_peaks()
         a = self._arrays
         kernel.truth_row(a.TRACK, a.X, a.S, a.F, self._peaks, row)

@@ -103,8 +103,8 @@ class ToothedWheels:
             while len(edges) > 1 and edges[1] <= start:  # keep the last edge before the window
                 edges.popleft()
             inside = len(edges) - 1  # the edges after edges[0], all in the window (sorted)
-            if inside == 0 or edges[0] > start:
-                speeds.append(0.0)  # no edge in the window, or none before it yet
+            if inside <= 0 or edges[0] > start:
+                speeds.append(0.0)  # no edge in the window, or none before it yet (or at all)
                 valid.append(False)
                 continue
             speeds.append(inside * self.pitch / (edges[-1] - edges[0]))

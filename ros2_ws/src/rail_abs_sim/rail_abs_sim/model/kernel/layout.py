@@ -94,6 +94,13 @@ TRUTH_AXLES = (
 )  # fmt: skip
 
 
+TRUTH_OFFSET = len(TRUTH_SCALARS)  # where the per-axle fields start
+# the truth's per-axle fields that are zero while the vehicle is at rest
+TRUTH_AT_REST = tuple(
+    name.startswith(("creepage_", "force_", "slip_speed_")) for name in TRUTH_AXLES
+)
+
+
 def truth_width(n_axles: int) -> int:
     """The length of a truth row of n_axles axles."""
     return len(TRUTH_SCALARS) + len(TRUTH_AXLES) * n_axles

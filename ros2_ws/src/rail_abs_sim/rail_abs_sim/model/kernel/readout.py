@@ -202,8 +202,7 @@ def truth_row(TRACK, X, S, F, peaks, row) -> None:
             f[F_Y_Q_L], f[F_Y_Q_R], peaks[i, 0, 1], peaks[i, 1, 1], f[F_W_L], f[F_W_R],
         )  # fmt: skip
         for j in range(len(values)):
-            at_rest = rest and (7 <= j < 18 or j >= 28)  # the creepages, forces, slip speeds
-            row[6 + j * n + i] = 0.0 if at_rest else values[j]
+            row[TRUTH_OFFSET + j * n + i] = 0.0 if rest and TRUTH_AT_REST[j] else values[j]
 
 
 @jit
