@@ -14,7 +14,8 @@ Layout (model/kernel_data.py builds the arrays; kernel/layout.py names their par
   energy)]: the contaminated rail and what each wheel has left in its present cell;
 - GEO: axle and pivot positions, offsets in the bogie, the load-transfer matrix (per axle row);
 - X[axle, A_*]: each axle's state and what its last evaluation found; S[S_*]: the vehicle's;
-- F[axle, F_*]: each wheelset's contact quantities (WheelsetForces' fields, in its order).
+- F[axle, F_*]: each wheelset's contact quantities (WheelsetForces' fields, in its order);
+- ORACLE[O_*]: the oracle's strategy; a truth row: TRUTH_SCALARS, then TRUTH_AXLES per axle.
 """
 
 from __future__ import annotations
