@@ -19,7 +19,7 @@ import argparse
 import os
 from pathlib import Path
 
-from bench_model import cpu_model
+from figures import cpu_model
 
 from rail_abs_sim.model.adhesion import Patch
 from rail_abs_sim.model.scenario import Scenario, load_scenario

@@ -46,7 +46,7 @@ import timeit
 from pathlib import Path
 
 import numpy as np
-from figures import Figures
+from figures import Figures, cpu_model
 
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.graph import isolated_env
@@ -275,15 +275,7 @@ def main() -> None:
     )
     parser.add_argument("--json", type=Path, help="write the figures here (write_benchmarks.py)")
     args = parser.parse_args()
-    cpu = next(
-        (
-            line.split(":", 1)[1].strip()
-            for line in Path("/proc/cpuinfo").read_text().splitlines()
-            if line.startswith("model name")
-        ),
-        platform.processor(),
-    )
-    print(f"machine: {os.cpu_count()} cores, {cpu}, Python {platform.python_version()}")
+    print(f"machine: {os.cpu_count()} cores, {cpu_model()}, Python {platform.python_version()}")
     figures = Figures()
     for scenario in args.scenario:
         SCENARIO[0] = scenario.resolve()

@@ -26,8 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_model import cpu_model, floor_contact
-from figures import Figures
+from bench_model import floor_contact
+from figures import Figures, cpu_model
 
 STEPS, AXLES, V, H = 20000, 4, 40.0, 1e-3
 

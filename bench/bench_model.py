@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from figures import Figures
+from figures import Figures, cpu_model
 from numba import njit
 from scipy.integrate import solve_ivp
 
@@ -159,16 +159,6 @@ def figures(repeat: int, out: Figures) -> None:
     rule = rule_based_cost()
     report("rule_based.step, 4 axles", f"{rule:.2f} us", f"<= {RULE_BASED_GOAL} us",
            rule <= RULE_BASED_GOAL)  # fmt: skip
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def best_run(scenario, repeat: int, max_substep: float):

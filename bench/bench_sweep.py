@@ -27,8 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import yaml
-from bench_model import cpu_model
-from figures import Figures
+from figures import Figures, cpu_model
 
 from rail_abs_sim.sweep import SweepSpec, load_sweep, run_spec
 from rail_abs_sim.sweep.engine import embedded_cluster, run_case

@@ -23,8 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_model import cpu_model
-from figures import Figures
+from figures import Figures, cpu_model
 
 from rail_abs_sim import wsp_test
 from rail_abs_sim.sweep.engine import Job, case_keys, run_case_graph

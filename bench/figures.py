@@ -4,6 +4,7 @@ goal and whether it is met, written as JSON where the script is given --json FIL
 from __future__ import annotations
 
 import json
+import platform
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -29,6 +30,17 @@ class Figures:
         """Write them as JSON to path (nothing where it is None)."""
         if path is not None:
             path.write_text(json.dumps([asdict(row) for row in self.rows], indent=1))
+
+
+def cpu_model() -> str:
+    """The machine's CPU model, as the figures' machine line names it."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def read(path: Path) -> list[Figure]:

@@ -21,8 +21,7 @@ import tempfile
 from importlib.metadata import version
 from pathlib import Path
 
-from bench_model import cpu_model
-from figures import Figure, read
+from figures import Figure, cpu_model, read
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "benchmarks.md"
