@@ -144,10 +144,11 @@ class _Recorder:
     ) -> None:
         del valve, modes
         k, t = plant.k, plant.t
+        if not self.steps:  # the run's first state
+            self.truth_constants = plant.truth_constants
         plant.truth_into(self.truth.next())
         self.steps.append(k)
         self.faults.append(plant.sensor_faults)
-        self.truth_constants = plant.truth_constants
         self.topics[m.SENSORS].add(k, _sensor_values(plant.sensor_sample))
         self.topics[m.BRAKE].add(k, _brake_values(plant.brake_sample()) + self._supervision())
         fraction, emergency, pressure = plant.scenario.demand_at(t, plant.s)

@@ -52,14 +52,11 @@ _ARRAYS: dict[int, tuple[ModelContext, kernel_data.ModelArrays]] = {}
 
 def _arrays(ctx: ModelContext) -> kernel_data.ModelArrays:
     """The kernel's arrays of a context, built once (the state arrays are rhs's scratch)."""
-    cached = _ARRAYS.get(id(ctx))
-    if cached is not None and cached[0] is ctx:
-        return cached[1]
-    arrays = kernel_data.model_arrays(ctx.params, ctx.track, ctx.adhesion, ctx.contamination)
-    if len(_ARRAYS) > 64:
-        _ARRAYS.clear()
-    _ARRAYS[id(ctx)] = (ctx, arrays)
-    return arrays
+    return kernel_data.once(_ARRAYS, ctx, _build_arrays)
+
+
+def _build_arrays(ctx: ModelContext) -> kernel_data.ModelArrays:
+    return kernel_data.model_arrays(ctx.params, ctx.track, ctx.adhesion, ctx.contamination)
 
 
 def rhs(t: float, x: np.ndarray, u: np.ndarray, ctx: ModelContext) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
@@ -58,32 +58,31 @@ def parameters(p: VehicleParams, contamination: Contamination | None = None) -> 
     return P
 
 
-_Cache = dict[int, tuple[VehicleParams, np.ndarray]]
-_PARAMETERS: _Cache = {}
-_GEOMETRY: _Cache = {}
+K = TypeVar("K")
+V = TypeVar("V")
+_PARAMETERS: dict[int, tuple[VehicleParams, np.ndarray]] = {}
+_GEOMETRY: dict[int, tuple[VehicleParams, np.ndarray]] = {}
 
 
 def kernel_parameters(p: VehicleParams) -> np.ndarray:
     """The kernel's P of a parameter set (parameters), computed once per set."""
-    return _once(_PARAMETERS, p, parameters)
+    return once(_PARAMETERS, p, parameters)
 
 
 def kernel_geometry(p: VehicleParams) -> np.ndarray:
     """The kernel's GEO of a parameter set (geometry), computed once per set."""
-    return _once(_GEOMETRY, p, geometry)
+    return once(_GEOMETRY, p, geometry)
 
 
-def _once(
-    cache: _Cache, p: VehicleParams, build: Callable[[VehicleParams], np.ndarray]
-) -> np.ndarray:
-    """build(p), kept in cache by the identity of p (at most 64 sets)."""
-    cached = cache.get(id(p))
-    if cached is not None and cached[0] is p:
+def once(cache: dict[int, tuple[K, V]], key: K, build: Callable[[K], V]) -> V:
+    """build(key), kept in cache by the identity of key (at most 64 keys)."""
+    cached = cache.get(id(key))
+    if cached is not None and cached[0] is key:
         return cached[1]
-    value = build(p)
+    value = build(key)
     if len(cache) > 64:
         cache.clear()
-    cache[id(p)] = (p, value)
+    cache[id(key)] = (key, value)
     return value
 
 
