@@ -224,14 +224,18 @@ def run(
 
 
 def controller_input(
-    plant: Plant, demand_pressure: float, values: AxleValues | None = None
+    plant: Plant, demand_pressure: float, values: AxleValues | None = None, *, truth: bool = True
 ) -> ControllerInput:
-    """The ControllerInput of the plant's present state k (creepages: the larger wheel).
+    """The ControllerInput of the plant's present state k (creepages: the larger wheel); with
+    truth false, the truth fields NaN (what api.measured_only gives).
 
     values: plant.axle_values(), where the caller has them already.
     """
     v, acceleration, omega, cx, cy, cres, pressure = values or plant.axle_values()
     speeds, valid, accelerometer = _sensor_fields(plant, omega)
+    if not truth:
+        v = acceleration = math.nan
+        omega = cx = cy = cres = (math.nan,) * plant.n_axles
     return ControllerInput.of(plant.t, plant.k, v, acceleration, demand_pressure, plant.params.r0,
                            omega, speeds, cx, cy, cres, pressure, valid,
                            accelerometer)  # fmt: skip
@@ -240,13 +244,8 @@ def controller_input(
 def _measured_input(
     plant: Plant, demand_pressure: float, values: AxleValues | None = None
 ) -> ControllerInput:
-    """controller_input with truth inputs off: the truth fields NaN (api.measured_only)."""
-    _, _, omega, _, _, _, pressure = values or plant.axle_values()
-    speeds, valid, accelerometer = _sensor_fields(plant, omega)
-    nan, blank = math.nan, (math.nan,) * plant.n_axles
-    return ControllerInput.of(plant.t, plant.k, nan, nan, demand_pressure, plant.params.r0, blank,
-                           speeds, blank, blank, blank, pressure, valid,
-                           accelerometer)  # fmt: skip
+    """controller_input with truth inputs off."""
+    return controller_input(plant, demand_pressure, values, truth=False)
 
 
 def _sensor_fields(
