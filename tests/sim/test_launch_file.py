@@ -65,8 +65,8 @@ def launch_module(monkeypatch):
     return module
 
 
-def launched(launch_module, values: dict[str, str]) -> list[tuple[str, str, str, dict]]:
-    """(package, executable, name, parameters) of each node the launch file launches."""
+def launched(launch_module, values: dict[str, str]) -> list[tuple]:
+    """(package, executable, name, parameters, prefix) of each node the launch file launches."""
     LaunchConfiguration.values = values
     description = launch_module.generate_launch_description()
     (actions,) = description.args
@@ -74,14 +74,15 @@ def launched(launch_module, values: dict[str, str]) -> list[tuple[str, str, str,
     assert declared == set(values)
     (opaque,) = [a for a in actions if "function" in a.kwargs]
     return [
-        (n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"][0])
+        (n.kwargs["package"], n.kwargs["executable"], n.kwargs["name"], n.kwargs["parameters"][0],
+         n.kwargs["prefix"])
         for n in opaque.kwargs["function"](object())
-    ]
+    ]  # fmt: skip
 
 
 def started(scenario_path: Path, run_dir: Path, options: GraphOptions) -> list[tuple]:
-    """(package, executable, name, parameters) of each node run_scenario starts, from the
-    parameter files it writes for them."""
+    """(package, executable, name, parameters, prefix) of each node run_scenario starts, from
+    the parameter files it writes for them and its command line (prefix: its CPUs, or None)."""
     scenario = load_scenario(scenario_path)
     nodes = node_processes(scenario, scenario_path, run_dir, options)
     rows = []
@@ -89,7 +90,9 @@ def started(scenario_path: Path, run_dir: Path, options: GraphOptions) -> list[t
         params_file = Path(node.argv[node.argv.index("--params-file") + 1])
         ((name, section),) = yaml.safe_load(params_file.read_text()).items()
         package, executable = Path(node.argv[-4]).parts[-2:]
-        rows.append((package, executable, name, section["ros__parameters"]))
+        cpus = node.argv[node.argv.index("--cpu-list") + 1] if "--cpu-list" in node.argv else None
+        prefix = None if cpus is None else f"taskset --cpu-list {cpus}"
+        rows.append((package, executable, name, section["ros__parameters"], prefix))
     return rows
 
 
@@ -103,6 +106,7 @@ def started(scenario_path: Path, run_dir: Path, options: GraphOptions) -> list[t
             GraphOptions(live_view_port=8766, use_sim_time=True),
             id="with the live view, on sim time",
         ),
+        pytest.param("paper.yaml", GraphOptions(pin_cpus=False), id="on any CPU"),
     ],
 )
 def test_the_launch_file_launches_what_the_runner_starts(
@@ -117,6 +121,7 @@ def test_the_launch_file_launches_what_the_runner_starts(
         "mode": options.mode,
         "live_view_port": "" if options.live_view_port is None else str(options.live_view_port),
         "use_sim_time": str(options.use_sim_time).lower(),
+        "pin_cpus": str(options.pin_cpus).lower(),
     }
     want = started(path, run_dir, options)
     got = launched(launch_module, values)

@@ -21,9 +21,9 @@ from __future__ import annotations
 import re
 import struct
 from array import array
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from operator import attrgetter
+from operator import attrgetter, itemgetter
 from typing import Any
 
 from rclpy.serialization import deserialize_message, serialize_message
@@ -125,7 +125,11 @@ class FixedLayout:
         self._template = tuple(builder.template)
         self._variable = tuple(builder.variable)
         variable = set(builder.variable)
-        self._constants = tuple((i, v) for i, v in enumerate(builder.template) if i not in variable)
+        constants = [i for i in range(len(builder.template)) if i not in variable]
+        self._constants = tuple(builder.template[i] for i in constants)
+        self._pick_constants = _picker(constants)
+        self._pick_variable = _picker(self._variable)
+        self._runs = _runs(self._variable)
         self.slots = {slot.name: slot for slot in builder.slots}
         # the slots after the stamp, with their getters (values_from)
         self._tail = tuple((slot, attrgetter(slot.name)) for slot in builder.slots[2:])
@@ -191,8 +195,8 @@ class FixedLayout:
             msg = f"{len(values)} values for a layout of {len(self._variable)} slots"
             raise CdrLayoutError(msg)
         args = list(self._template)
-        for position, value in zip(self._variable, values, strict=True):
-            args[position] = value
+        for position, start, count in self._runs:
+            args[position : position + count] = values[start : start + count]
         return ENCAPSULATION + self._struct.pack(*args) + self._padding
 
     def decode(self, data: bytes) -> tuple[Any, ...] | None:
@@ -201,10 +205,29 @@ class FixedLayout:
         if not self.size <= len(data) <= self.size + 3 or data[:4] != ENCAPSULATION:
             return None
         args = self._struct.unpack_from(data, 4)
-        for position, value in self._constants:
-            if args[position] != value:
-                return None
-        return tuple(args[i] for i in self._variable)
+        if self._pick_constants(args) != self._constants:
+            return None
+        return self._pick_variable(args)
+
+
+def _picker(positions: Sequence[int]) -> Callable[[Sequence[Any]], tuple[Any, ...]]:
+    """The items at positions, as a tuple (operator.itemgetter, which gives one item bare)."""
+    if not positions:
+        return lambda _: ()
+    get = itemgetter(*positions)
+    return get if len(positions) > 1 else lambda seq: (get(seq),)
+
+
+def _runs(positions: Sequence[int]) -> tuple[tuple[int, int, int], ...]:
+    """The runs of consecutive positions: (first position, its index in positions, length)."""
+    runs: list[tuple[int, int, int]] = []
+    for index, position in enumerate(positions):
+        if runs and runs[-1][0] + runs[-1][2] == position:
+            first, start, count = runs[-1]
+            runs[-1] = (first, start, count + 1)
+        else:
+            runs.append((position, index, 1))
+    return tuple(runs)
 
 
 class FieldReader:

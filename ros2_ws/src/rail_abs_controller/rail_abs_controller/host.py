@@ -19,8 +19,8 @@ answer's `AbsStatus` carries the fault and what happened (`AbsStatus.FAULT_*`), 
 holds every one. The plugin's parameters are declared under `params.` (`params.threshold`),
 apart from the host's own.
 
-The truth state is read straight from its CDR bytes (`StateView`, through
-`rail_abs_controller.cdr.FieldReader`), and the answers are packed the same way.
+The inputs are read straight from their CDR bytes (`StateView`, `SensorsView`, `BrakeView`,
+through `rail_abs_controller.cdr.FieldReader`), and the answers are packed the same way.
 """
 
 from __future__ import annotations
@@ -72,8 +72,6 @@ from rail_abs_msgs.msg import (
     TruthState,
 )
 
-_OPTIONAL_TYPES = {"sensors": AxleSpeed, "brake_status": BrakeStatus}  # by OPTIONAL_INPUTS name
-
 
 class Stamp(NamedTuple):
     sec: int  # (s)
@@ -102,7 +100,45 @@ class StateView(NamedTuple):
     creepage_resultant_right: tuple[float, ...]  # (-)
 
 
-_STATE_FIELDS = ("header.stamp.sec", "header.stamp.nanosec", *StateView._fields[1:])
+class SensorsView(NamedTuple):
+    """The AxleSpeed fields the host reads."""
+
+    header: Header
+    step: int  # (-)
+    axle_speed: tuple[float, ...]  # (rad/s)
+    valid: tuple[bool, ...]
+    has_accelerometer: bool
+    acceleration: float  # (m/s^2)
+
+
+class BrakeView(NamedTuple):
+    """The BrakeStatus fields the host reads."""
+
+    header: Header
+    pressure: tuple[float, ...]  # (Pa)
+
+
+class ViewReader:
+    """Raw CDR bytes of one message type to a view (StateView, ...) whose first field is the
+    header, through rail_abs_controller.cdr.FieldReader."""
+
+    def __init__(self, msg_type: type, view: Any) -> None:
+        self._view = view
+        self._reader = FieldReader(msg_type, ("header.stamp.sec", "header.stamp.nanosec",
+                                              *view._fields[1:]))  # fmt: skip
+
+    def __call__(self, data: bytes) -> Any:
+        sec, nanosec, *fields = self._reader.read(data)
+        frame_id = self._reader.message.header.frame_id  # a fitting message shares its strings
+        return self._view(Header(Stamp(sec, nanosec), frame_id), *fields)
+
+
+# what the host subscribes to, by source: topic, type and view (OPTIONAL_INPUTS names the rest)
+_SOURCES = {
+    "state": ("rail/truth/state", TruthState, StateView),
+    "sensors": (OPTIONAL_INPUTS["sensors"], AxleSpeed, SensorsView),
+    "brake_status": (OPTIONAL_INPUTS["brake_status"], BrakeStatus, BrakeView),
+}
 
 
 class ControllerHost(Node):
@@ -161,14 +197,13 @@ class ControllerHost(Node):
         self._status = PackedPublisher(self, self._pub_status)
         inputs = set(self._plugin_cls.INPUTS) | (set() if self._truth_inputs else {"sensors"})
         self._needs = {"state", *inputs}
-        self._states = FieldReader(TruthState, _STATE_FIELDS)
-        if self._truth_inputs:
+        sources = sorted({"state", *inputs} if self._truth_inputs else inputs)
+        for source in sources:  # read raw, straight from their bytes
+            topic, msg_type, view = _SOURCES[source]
+            reader = ViewReader(msg_type, view)
             self.create_subscription(
-                TruthState, "rail/truth/state", self._on_state, LOSSLESS_QOS, raw=True
+                msg_type, topic, partial(self._on_raw, source, reader), LOSSLESS_QOS, raw=True
             )
-        sources = {name: (_OPTIONAL_TYPES[name], OPTIONAL_INPUTS[name]) for name in sorted(inputs)}
-        for source, (msg_type, topic) in sources.items():
-            self.create_subscription(msg_type, topic, partial(self._store, source), LOSSLESS_QOS)
         demand = "rail/brake/demand"
         self.create_subscription(BrakeDemand, demand, self._on_demand, qos_for(demand))
         declare_sched_priority(self)
@@ -178,10 +213,8 @@ class ControllerHost(Node):
             f"reading {sorted({'state', *sources})} and the demand"
         )
 
-    def _on_state(self, data: bytes) -> None:
-        sec, nanosec, *fields = self._states.read(data)
-        frame_id = self._states.message.header.frame_id  # a fitting message shares its strings
-        self._store("state", StateView(Header(Stamp(sec, nanosec), frame_id), *fields))
+    def _on_raw(self, source: str, reader: ViewReader, data: bytes) -> None:
+        self._store(source, reader(data))
 
     def _store(self, source: str, msg: Any) -> None:
         entry = self._pending.setdefault(stamp_ns(msg.header.stamp), {})
@@ -395,8 +428,8 @@ def _time(stamp: Stamp) -> Time:
 def controller_input(
     state: TruthState | StateView,
     demand: BrakeDemand,
-    status: BrakeStatus | None,
-    sensors: AxleSpeed | None,
+    status: BrakeStatus | BrakeView | None,
+    sensors: AxleSpeed | SensorsView | None,
     wheel_radius: float,
 ) -> ControllerInput:
     """Per-axle controller view of step k; the larger creepage of the two wheels counts.
@@ -426,7 +459,7 @@ def controller_input(
     )
 
 
-def blind_state(sensors: AxleSpeed) -> StateView:
+def blind_state(sensors: SensorsView) -> StateView:
     """The state a controller without the truth answers: the sensor sample's stamp and step,
     every truth field NaN (its position too: a demand's position horizon cannot be checked)."""
     nan = math.nan

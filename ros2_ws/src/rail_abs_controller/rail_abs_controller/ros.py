@@ -32,6 +32,7 @@ from rail_abs_controller.cdr import FixedLayout
 from rail_abs_controller.entry import NODE_LOG_ENV
 from rail_abs_controller.errors import CdrLayoutError
 from rail_abs_controller.scheduling import use_fifo_scheduling
+from rail_abs_controller.tracing import Trace, from_environment
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -168,6 +169,7 @@ def run_node(
             uninstall_signal_handlers()
             _say(f"[{node.get_name()}] {clock_report(node)}")
             if started is not None:
+                started[1].write_trace()
                 started[0].remove_node(node)
             node.destroy_node()
         return int(getattr(node, "exit_code", 0))
@@ -358,10 +360,19 @@ class PackedPublisher:
     ) -> None:
         """Publish values(layout) packed, or the message build() gives. key: what the strings of
         the message depend on (a frame id); another key derives the layout anew."""
+        self.publisher.publish(self.pack(build, values, key))
+
+    def pack(
+        self,
+        build: Callable[[], Any],
+        values: Callable[[FixedLayout], Sequence[Any]],
+        key: Hashable = None,
+    ) -> Any:
+        """What publish() sends, for a later `publisher.publish`: the packed bytes, or the
+        message."""
         if self._layout is not None and key == self._key:
             with suppress(CdrLayoutError, struct.error):  # struct.error: a value of a wrong type
-                self.publisher.publish(self._layout.encode(values(self._layout)))
-                return
+                return self._layout.encode(values(self._layout))
         msg = build()
         if self._fixed:
             try:
@@ -369,7 +380,7 @@ class PackedPublisher:
             except CdrLayoutError as exc:
                 self._fixed = False
                 self._node.get_logger().info(f"{self.publisher.topic_name}: as messages ({exc})")
-        self.publisher.publish(msg)
+        return msg
 
 
 class MessageLoop:
@@ -383,7 +394,8 @@ class MessageLoop:
     each ready subscription, and calls its callback in arrival order per subscription. The
     node's services and timers are still served by `executor.spin_once(0)` every
     `service_period` seconds, so `ros2 param` keeps working. Uses the wait-set API that rclpy's
-    own `wait_for_message` uses.
+    own `wait_for_message` uses. Where RAIL_ABS_TRACE asks for it, each message taken is noted
+    (rail_abs_controller.tracing).
     """
 
     def __init__(
@@ -396,6 +408,7 @@ class MessageLoop:
         self._sigint = SignalHandlerGuardCondition(context=node.context)
         self._service_period = service_period
         self._next_service = 0.0
+        self._trace = from_environment()
 
     def refresh(self) -> None:
         """Wait on the node's subscriptions as they are now (call after destroying one; never
@@ -417,21 +430,41 @@ class MessageLoop:
         for sub in self._subs:
             wait_set.add_subscription(sub.handle)
         wait_set.add_guard_condition(self._sigint.handle)
+        if self._trace is not None:
+            self._trace.note_wait()
         wait_set.wait(max(0, int(timeout_sec * 1e9)))
         if self._sigint.handle.pointer in wait_set.get_ready_entities("guard_condition"):
             raise ExternalShutdownException
         ready = wait_set.get_ready_entities("subscription")
         return self._take([sub for sub in self._subs if sub.handle.pointer in ready])
 
-    @staticmethod
-    def _take(subs: Sequence[Any]) -> int:
+    def _take(self, subs: Sequence[Any]) -> int:
         """Take and dispatch every queued message of subs, in order per subscription."""
+        if self._trace is not None:
+            return self._take_traced(subs, self._trace)
         taken = 0
         for sub in subs:
             while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
                 sub.callback(info[0])
                 taken += 1
         return taken
+
+    @staticmethod
+    def _take_traced(subs: Sequence[Any], trace: Trace) -> int:
+        taken = 0
+        for sub in subs:
+            while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                start = time.time_ns()
+                sub.callback(info[0])
+                trace.note(sub.topic_name, info[0], info[1], start)
+                taken += 1
+        return taken
+
+    def write_trace(self) -> None:
+        """The trace's file, where RAIL_ABS_TRACE asked for one."""
+        if self._trace is not None:
+            path = self._trace.write(self._node.get_name())
+            _say(f"[{self._node.get_name()}] message trace: {path}")
 
     def spin_until(self, done: Callable[[], bool], poll: float = 0.1) -> None:
         """Dispatch messages until done() is true or the context shuts down."""

@@ -2,7 +2,7 @@
 nodes, in the same order, with the same parameters (rail_abs_sim.graph_description).
 
     ros2 launch rail_abs_sim graph.launch.py scenario:=/abs/path/scenario.yaml bag:=/abs/path/bag
-        [mode:=lockstep|realtime] [live_view_port:=8765] [use_sim_time:=true]
+        [mode:=lockstep|realtime] [live_view_port:=8765] [use_sim_time:=true] [pin_cpus:=false]
 
 What run_scenario adds around the graph is not here: the checks of every input before start,
 a ROS domain of its own (set ROS_DOMAIN_ID yourself), the nodes released together, the stop in
@@ -29,6 +29,7 @@ ARGUMENTS = {
     "mode": ("lockstep", "lockstep or realtime"),
     "live_view_port": ("", "serve every topic to Foxglove on this port (empty: no live view)"),
     "use_sim_time": ("false", "every node but the plant follows /clock (true or false)"),
+    "pin_cpus": ("true", "the plant and the controller each on a CPU of their own (true or false)"),
 }
 
 
@@ -38,7 +39,10 @@ def nodes(context: object) -> list[Node]:
     scenario_path = Path(value["scenario"])
     port = int(value["live_view_port"]) if value["live_view_port"] else None
     sim_time = value["use_sim_time"].lower() == "true"
-    options = GraphOptions(mode=value["mode"], live_view_port=port, use_sim_time=sim_time)
+    pin = value["pin_cpus"].lower() == "true"
+    options = GraphOptions(
+        mode=value["mode"], live_view_port=port, use_sim_time=sim_time, pin_cpus=pin
+    )
     specs = run_nodes(load_scenario(scenario_path), scenario_path, Path(value["bag"]), options)
     return [
         Node(
@@ -46,6 +50,7 @@ def nodes(context: object) -> list[Node]:
             executable=spec.executable,
             name=spec.executable,
             parameters=[dict(spec.parameters)],
+            prefix=f"taskset --cpu-list {spec.cpus}" if spec.cpus else None,
             output="screen",
         )
         for spec in specs

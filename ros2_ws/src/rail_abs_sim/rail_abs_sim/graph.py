@@ -44,6 +44,7 @@ RUN_OVER = " run over: "  # in the plant's log line at the end of the run
 # SIGKILL, so that no node outlives it (where setpriv is missing, nodes start without it)
 SETPRIV = shutil.which("setpriv")
 DIE_WITH_RUNNER = [SETPRIV, "--pdeathsig", "INT"] if SETPRIV else []
+TASKSET = shutil.which("taskset")  # util-linux: a node's CPUs (NodeSpec.cpus); without it, any
 # a line that says what went wrong: rclpy's error log, a node's "error:", an exception's last
 ERROR_LINE = re.compile(r"\[ERROR\]|^error: |^[A-Za-z_.]*(Error|Exception): ")
 
@@ -302,14 +303,26 @@ class Graph:
         return self.stop([*sources, *answering, *(n for n in names if n == "recorder")])
 
 
+def on_cpus(cpus: str) -> list[str]:
+    """The command prefix that runs a process, every thread of it, on cpus ("": none)."""
+    return [TASKSET, "--cpu-list", cpus] if cpus and TASKSET else []
+
+
 def node_process(
-    run_dir: Path, name: str, package: str, exe: str, params: dict[str, Any], critical: bool = True
+    run_dir: Path,
+    name: str,
+    package: str,
+    exe: str,
+    params: dict[str, Any],
+    critical: bool = True,
+    cpus: str = "",
 ) -> NodeProcess:
-    """One node: its params file under run_dir/params, its log under run_dir/logs."""
+    """One node, on cpus: its params file under run_dir/params, its log under run_dir/logs."""
     params_file = run_dir / "params" / f"{name}.yaml"  # the node's name is its executable's
     params_file.write_text(yaml.safe_dump({exe: {"ros__parameters": params}}))
     argv = [
         *DIE_WITH_RUNNER,
+        *on_cpus(cpus),
         executable(package, exe),
         "--ros-args",
         "--params-file",
@@ -319,11 +332,18 @@ def node_process(
 
 
 def own_node_process(
-    run_dir: Path, name: str, command: Sequence[str], critical: bool
+    run_dir: Path, name: str, command: Sequence[str], critical: bool, cpus: str = ""
 ) -> NodeProcess:
-    """A node of one's own (its command line), through rail_abs_sim.own_node: the start gate
-    and the stop signals as the runner's nodes have them; its log under run_dir/logs."""
-    argv = [*DIE_WITH_RUNNER, sys.executable, "-m", "rail_abs_sim.own_node", *command]
+    """A node of one's own (its command line) on cpus, through rail_abs_sim.own_node: the start
+    gate and the stop signals as the runner's nodes have them; its log under run_dir/logs."""
+    argv = [
+        *DIE_WITH_RUNNER,
+        *on_cpus(cpus),
+        sys.executable,
+        "-m",
+        "rail_abs_sim.own_node",
+        *command,
+    ]
     return NodeProcess(name, argv, run_dir / "logs" / f"{name}.log", critical)
 
 

@@ -7,6 +7,7 @@ the two cannot drift apart; tests/sim/test_launch_file.py compares them.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +31,7 @@ class NodeSpec:
     parameters: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     critical: bool = True  # a death stops the run (False: the run goes on without it)
     command: tuple[str, ...] = ()  # a node of one's own: its command line, not package's
+    cpus: str = ""  # the CPUs its process runs on, as `taskset --cpu-list` takes them; "": any
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class GraphOptions:
     # a controller node of one's own, its command line, in the plugin host's place: it speaks
     # the topic contract (docs/controllers.md section 6) and reads the truth and the demand
     controller_node: tuple[str, ...] = ()
+    pin_cpus: bool = True  # the plant and the controller each on a CPU of their own (lockstep_cpus)
 
 
 def run_nodes(
@@ -55,14 +58,17 @@ def run_nodes(
 
     sched_priority > 0 runs the plant and the controller, whom the lock-step cycle waits on in
     turn, at that SCHED_FIFO priority, and the recorder one below (recorder_priority). The
-    driver, which answers rarely, keeps the default scheduler."""
+    driver, which answers rarely, keeps the default scheduler. With the default scheduler the
+    recorder's DDS threads run at SCHED_IDLE, and the plant and the controller each on a CPU of
+    their own (lockstep_cpus)."""
     own = bool(options.controller_node)
+    plant_cpus, controller_cpus = lockstep_cpus(options)
     has_controller = own or scenario.controller is not None
     reads_truth = own or (has_controller and scenario.truth_inputs)
     # a controller without the truth cannot check a demand's position horizon (host.py)
     every_step = options.driver_every_step or (has_controller and not reads_truth)
     clocked = {"use_sim_time": options.use_sim_time}
-    nodes = [controller_node(scenario, options)] if has_controller else []
+    nodes = [controller_node(scenario, options, controller_cpus)] if has_controller else []
     nodes += [
         NodeSpec(
             "driver",
@@ -89,6 +95,7 @@ def run_nodes(
                 "stay_after_end": True,
                 "sched_priority": options.sched_priority,
             },
+            cpus=plant_cpus,
         ),
         # The recorder starts after the nodes that answer, so that each writer tends to match
         # it after them: Fast DDS sends a sample to its readers one after the other, and a send
@@ -102,6 +109,7 @@ def run_nodes(
                 "bag": str(bag),
                 "lockstep": options.mode == "lockstep" and has_controller,
                 "nice": 10,
+                "idle_dds_threads": options.sched_priority == 0,
                 "sched_priority": recorder_priority(options.sched_priority),
                 **clocked,
             },
@@ -113,12 +121,28 @@ def run_nodes(
     return tuple(nodes)
 
 
-def controller_node(scenario: Scenario, options: GraphOptions) -> NodeSpec:
+def lockstep_cpus(options: GraphOptions) -> tuple[str, str]:
+    """The CPUs of the plant and of the controller (as NodeSpec.cpus): the first two this
+    process may run on, one each, where options.pin_cpus asks for it and there are two; any
+    CPU otherwise.
+
+    The lock-step cycle waits on the two in turn, while every message of a step also reaches
+    the recorder. On a CPU of its own, each node is woken on it, not moved to wherever the
+    recorder just ran (docs/benchmarks.md). Runs side by side share the two CPUs."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if not options.pin_cpus or len(cpus) < 2:
+        return "", ""
+    return str(cpus[0]), str(cpus[1])
+
+
+def controller_node(scenario: Scenario, options: GraphOptions, cpus: str = "") -> NodeSpec:
     """The controller host with the scenario's plugin, or the node of one's own that
-    options.controller_node runs. Not critical: the plant's supervision covers its death, and
-    the run goes on on the driver's demand."""
+    options.controller_node runs, on cpus. Not critical: the plant's supervision covers its
+    death, and the run goes on on the driver's demand."""
     if options.controller_node:
-        return NodeSpec("controller", "", "", critical=False, command=options.controller_node)
+        return NodeSpec(
+            "controller", "", "", critical=False, command=options.controller_node, cpus=cpus
+        )
     parameters = {
         **controller_parameters(scenario),
         "expected_subscribers": 2,  # plant, recorder
@@ -126,7 +150,7 @@ def controller_node(scenario: Scenario, options: GraphOptions) -> NodeSpec:
         "use_sim_time": options.use_sim_time,
     }
     return NodeSpec(
-        "controller", "rail_abs_controller", "controller_host", parameters, critical=False
+        "controller", "rail_abs_controller", "controller_host", parameters, False, cpus=cpus
     )
 
 

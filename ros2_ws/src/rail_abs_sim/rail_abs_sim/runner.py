@@ -3,7 +3,8 @@
     run_scenario SCENARIO.yaml [--out RUN_DIR] [--controller NAME] [--param KEY=VALUE ...]
                  [--measured-only] [--controller-node COMMAND]
                  [--mode lockstep|realtime]
-                 [--dt S] [--domain-id N] [--sched-priority P] [--allow-fallback]
+                 [--dt S] [--domain-id N] [--sched-priority P] [--no-cpu-pinning]
+                 [--allow-fallback]
                  [--foxglove [PORT]]
 
 The runner validates every input before it starts anything: the scenario (parsed once; the
@@ -89,9 +90,11 @@ def node_processes(
     (run_dir / "params").mkdir(parents=True)
     specs = run_nodes(scenario, scenario_path, run_dir / "bag", options)
     nodes = [
-        own_node_process(run_dir, s.name, s.command, s.critical)
+        own_node_process(run_dir, s.name, s.command, s.critical, s.cpus)
         if s.command
-        else node_process(run_dir, s.name, s.package, s.executable, dict(s.parameters), s.critical)
+        else node_process(
+            run_dir, s.name, s.package, s.executable, dict(s.parameters), s.critical, s.cpus
+        )
         for s in specs
     ]
     for node in nodes:
@@ -167,6 +170,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         default=0,
         help="run the plant and the controller at this SCHED_FIFO priority (1-99; needs "
         "CAP_SYS_NICE or an rtprio limit); 0, the default, keeps the default scheduler",
+    )
+    parser.add_argument(
+        "--no-cpu-pinning",
+        action="store_true",
+        help="let the plant and the controller run on any CPU; by default each has one of its "
+        "own, where there are two",
     )
     parser.add_argument(
         "--allow-fallback",
@@ -379,6 +388,7 @@ def run(scenario: Scenario, run_dir: Path, args: argparse.Namespace) -> int:
         live_view_port=args.foxglove,
         use_sim_time=args.use_sim_time,
         controller_node=node_command(args.controller_node),
+        pin_cpus=not args.no_cpu_pinning,
     )
     nodes = node_processes(scenario, scenario_path.resolve(), run_dir, options)
     graph = Graph(nodes, isolated_env(None), Progress(sys.stderr, args.quiet))

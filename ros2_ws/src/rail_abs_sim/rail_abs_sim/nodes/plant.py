@@ -5,9 +5,11 @@ and /clock, all stamped t_k. It waits for the controller's command that answers 
 driver's demand where the demand in force does not cover t_k (BrakeDemand.msg). The supervisor
 turns them into valve commands, and the model advances one period to t_{k+1}. Where the valve's
 dead time is a period or more, that command reaches the cylinder only after t_{k+1}: in lock-step
-the plant then integrates the period while the command is in flight, and queues the command when
-it comes (Plant.lookahead); the truth state and sensors of t_{k+1} go out as soon as it has come,
-the supervision and the rest of the outputs after them. Results do not depend on machine load.
+the plant then integrates the period, and packs the truth state and sensors of t_{k+1}, while the
+command is in flight, and queues the command when it comes (Plant.lookahead). The state goes out
+as soon as the command has come, before the supervision; where the controller reads the brake
+status too, the state goes out with it, in one burst, after the supervision. Results do not
+depend on machine load.
 Real-time mode paces the steps by the wall clock and uses the latest command, measuring latency
 and deadline misses (rail/sim/timing).
 
@@ -75,6 +77,7 @@ from rail_abs_sim.nodes.plant_messages import (
 from rail_abs_sim.supervision import SupervisionParams, Supervisor, ValveState
 
 DELIVERY_TIMEOUT = 10.0  # longest wait of an interrupted plant for its readers (s)
+State = tuple[tuple[str, Any], ...]  # a step's truth state and sensors: (topic, packed message)
 
 
 @dataclass(frozen=True)
@@ -186,6 +189,10 @@ class PlantNode(Node):
         # the newest step whose outputs are all out, while the run goes on (None: not yet begun,
         # or over)
         self._last_step: int | None = None
+        self._state_sent = -1  # the newest step whose truth state and sensors are out
+        # the next state goes out before the supervision, unless the controller waits for the
+        # brake status too, which follows it (compute_ahead)
+        self._state_first = "brake_status" not in params.controller_inputs
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
         self._pubs = {
             topics.CLOCK: self.create_publisher(Clock, topics.CLOCK, LOSSLESS_QOS),
@@ -237,34 +244,44 @@ class PlantNode(Node):
         self._pubs[topic].publish(msg)
         self._published[topic] += 1
 
-    def _publish_packed(self, topic: str, t_ns: int, source: Any, build: Callable[[], Any]) -> None:
-        """Publish an output packed from source's attributes (PackedPublisher)."""
+    def _pack(self, topic: str, t_ns: int, source: Any, build: Callable[[], Any]) -> Any:
+        """An output packed from source's attributes (PackedPublisher.pack), to publish."""
         sec, nanosec = divmod(t_ns, 1_000_000_000)
-        self._packed[topic].publish(build, lambda layout: layout.values_from(source, sec, nanosec))
-        self._published[topic] += 1
+        return self._packed[topic].pack(build, lambda lay: lay.values_from(source, sec, nanosec))
 
-    def publish_state(self, step: int, truth: TruthSample, sensors: AxleSpeedSample) -> None:
-        """Step k's truth state, then its sensors: what the controller answers. The truth goes
-        first: the driver answers it at once, the controller joins the rest with it by stamp."""
+    def _publish_packed(self, topic: str, t_ns: int, source: Any, build: Callable[[], Any]) -> None:
+        self._publish(topic, self._pack(topic, t_ns, source, build))
+
+    def pack_state(self, step: int, truth: TruthSample, sensors: AxleSpeedSample) -> State:
+        """Step k's truth state and sensors, packed: what the controller answers."""
         t_ns = step * self.dt_ns  # messages, and their stamps, are built only when not packed
-        self._sent_wall[step] = time.monotonic()
-        self._publish_packed(
-            topics.TRUTH, t_ns, truth, lambda: truth_message(truth, stamp_at(t_ns))
-        )
-        self._publish_packed(
-            topics.SENSORS, t_ns, sensors, lambda: sensors_message(sensors, stamp_at(t_ns))
-        )
+        return (
+            (topics.TRUTH, self._pack(topics.TRUTH, t_ns, truth,
+                                      lambda: truth_message(truth, stamp_at(t_ns)))),
+            (topics.SENSORS, self._pack(topics.SENSORS, t_ns, sensors,
+                                        lambda: sensors_message(sensors, stamp_at(t_ns)))),
+        )  # fmt: skip
 
-    def publish_outputs(self, out: PlantOutput, demand_pressure: float, state_sent: bool) -> None:
-        """Step k's messages; state_sent: its truth state and sensors are out already."""
-        if not state_sent:
-            self.publish_state(out.k, out.truth, out.sensors)
+    def send_state(self, step: int, state: State) -> None:
+        """Publish step k's packed state, the truth first: the driver answers it at once, the
+        controller joins the rest with it by stamp."""
+        self._sent_wall[step] = time.monotonic()
+        for topic, payload in state:
+            self._publish(topic, payload)
+        self._state_sent = step
+
+    def publish_outputs(self, out: PlantOutput, demand: float, state: State | None) -> None:
+        """Step k's messages. Its truth state and sensors (state: packed ahead; None: packed now)
+        go out with the brake status, in one burst, unless they are out already."""
         t_ns = out.k * self.dt_ns
-        self._publish_brake(out, t_ns, demand_pressure)
+        brake = self._pack_brake(out, t_ns, demand)
+        if self._state_sent != out.k:
+            self.send_state(out.k, state or self.pack_state(out.k, out.truth, out.sensors))
+        self._publish(topics.BRAKE_STATUS, brake)
         self._publish_packed(topics.CLOCK, t_ns, None, lambda: Clock(clock=stamp_at(t_ns)))
         self._last_step = out.k
 
-    def _publish_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> None:
+    def _pack_brake(self, out: PlantOutput, t_ns: int, demand_pressure: float) -> Any:
         """The brake status; packed unless it carries supervision events (a sequence of
         messages, which has no fixed layout)."""
         valve = self._valve
@@ -286,11 +303,8 @@ class PlantNode(Node):
             valve_type=out.brake.valve_type,
         )
         if fields.events:
-            self._publish(topics.BRAKE_STATUS, fields.message(stamp_at(t_ns)))
-        else:
-            self._publish_packed(
-                topics.BRAKE_STATUS, t_ns, fields, lambda: fields.message(stamp_at(t_ns))
-            )
+            return fields.message(stamp_at(t_ns))
+        return self._pack(topics.BRAKE_STATUS, t_ns, fields, lambda: fields.message(stamp_at(t_ns)))
 
     def publish_status(self, step: int, phase: int, end_reason: int, detail: str) -> None:
         msg = SimStatus()
@@ -494,9 +508,9 @@ class PlantNode(Node):
         next_tick = next_check = time.monotonic()
         next_progress = 0.0
         timing: tuple[int, bool] | None = None  # published after the next step's outputs
-        state_sent = False  # the next state's truth and sensors went out with the command
+        ahead: State | None = None  # the next state, packed while its command is in flight
         while True:
-            self.publish_outputs(out, self._demand_pressure, state_sent)
+            self.publish_outputs(out, self._demand_pressure, ahead)
             if timing is not None:
                 self.publish_timing(*timing)
             self.check_signal()  # between steps: every output of step k is out
@@ -510,12 +524,10 @@ class PlantNode(Node):
                     return
                 next_check = time.monotonic() + CHECK_PERIOD
             if self.params.mode == "lockstep":
-                state_sent = end is None and self.model.lookahead
-                if state_sent:
-                    self.compute_ahead()
+                ahead = self.compute_ahead() if end is None and self.model.lookahead else None
                 self.wait_for_answer(loop, out)
-                if state_sent:  # at once: the supervision and the rest follow while it travels
-                    self.publish_state(out.k + 1, self.model.truth(), self.model.sensor_sample)
+                if ahead is not None and self._state_first:
+                    self.send_state(out.k + 1, ahead)  # the supervision follows while it travels
             else:
                 next_tick += period
                 self.spin_until(loop, next_tick)
@@ -536,16 +548,17 @@ class PlantNode(Node):
             loop.spin_until(lambda: bool(self._signals))
             self.check_signal()
 
-    def compute_ahead(self) -> None:
-        """Lock-step: the next period and its truth state, while step k's command is in flight.
-        With a dead time of a period or more that command reaches the cylinder later
-        (Plant.lookahead), so the results are the same to the bit and the wait is shorter. For
-        the same reason the next truth state and sensors go out as soon as the command is in,
-        before the supervision and the step that queues the command. Real time does neither:
-        the latency it measures would then include this compute, since the command is taken
-        only after it."""
+    def compute_ahead(self) -> State:
+        """Lock-step: the next period, and its truth state and sensors packed, while step k's
+        command is in flight. With a dead time of a period or more that command reaches the
+        cylinder later (Plant.lookahead), so the results are the same to the bit and the wait
+        is shorter. For the same reason the next state can go out as soon as the command is in:
+        before the supervision, where the controller does not read the brake status
+        (_state_first), and in one burst with the brake status otherwise. Real time does
+        neither: the latency it measures would then include this compute, since the command is
+        taken only after it."""
         self.model.advance_ahead()
-        self.model.truth()
+        return self.pack_state(self.model.k, self.model.truth(), self.model.sensor_sample)
 
     def spin_until(self, loop: MessageLoop, tick: float) -> None:
         """Real time: process callbacks until the wall tick."""

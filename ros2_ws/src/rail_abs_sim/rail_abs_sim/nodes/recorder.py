@@ -34,6 +34,7 @@ from rail_abs_controller.ros import (
     qos_for,
     run_node,
 )
+from rail_abs_controller.scheduling import idle_other_threads
 from rail_abs_msgs.msg import BrakeCommand, ControlTiming, SimStatus
 from rail_abs_sim import topics
 from rail_abs_sim.bag import BagWriter, qos_profile
@@ -85,7 +86,17 @@ class Recorder(Node):
         )
         if niceness:
             os.nice(niceness)  # on Linux: this thread only (tests/graph/test_executables.py)
-        declare_sched_priority(self)
+        idle = declare_bool(
+            self,
+            "idle_dds_threads",
+            False,
+            "run the DDS threads, which receive every message of the run, at SCHED_IDLE: on "
+            "CPU time that the lock-step nodes leave, never preempting them (the thread that "
+            "writes the bag keeps its niceness); not with sched_priority",
+        )
+        if declare_sched_priority(self) and idle:
+            msg = "parameters idle_dds_threads = true and sched_priority > 0: choose one"
+            raise ValueError(msg)
         if not bag_path:
             msg = "parameter bag = '': give the folder to record into, e.g. -p bag:=runs/a/bag"
             raise ValueError(msg)
@@ -114,6 +125,9 @@ class Recorder(Node):
             self.create_subscription(
                 message_class(msgtype), topic, self._writer_for(name, topic), qos, raw=True
             )
+        if idle:  # once every subscription, and every thread DDS starts for them, is there
+            threads = idle_other_threads()
+            self.get_logger().info(f"threads at SCHED_IDLE: {', '.join(sorted(threads))}")
 
     def destroy_node(self) -> None:
         """Close the bag on every way out, SIGINT and SIGTERM included: it stays readable."""
