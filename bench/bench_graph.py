@@ -14,13 +14,18 @@ this run:
    --round-trips, and run by run against a ping-pong of --round-trips / --repeat just before
    each run; also the cycle less the compute of one step (in process: the plant's step with
    its outputs, and the controller's);
+   then the start-up: the whole run_scenario, start to report, against its plant loop; and,
+   from one more run with every node's message trace on (RAIL_ABS_TRACE,
+   bench/cycle_trace.py), where the cycle goes: the chain of segments from the plant's take
+   of one command to its take of the next, the messages of a step with their sizes and
+   readers, each node's CPU time and blocking waits per step;
 3. lock-step playback of that run into a fresh bang-bang controller (replay_bag), whole run;
 4. real-time mode at 100 Hz: command latency p50 and p99 (wall time from publishing a state to
    receiving its command, from rail/sim/timing) and the deadline misses.
 
---scenario names the scenarios measured instead; --lockstep-only measures items 1 and 2 with the
-default scheduler only; --json writes the lock-step figures with the default scheduler, against
-their goals, for bench/write_benchmarks.py.
+--scenario names the scenarios measured instead; --lockstep-only measures item 2 and item 1's
+plant loop with the default scheduler only; --json writes the lock-step figures with the
+default scheduler, against their goals, for bench/write_benchmarks.py.
 
 Items 1, 2 and 4 are measured twice: with the default scheduler, and with the plant and the
 controller at SCHED_FIFO and the recorder one below (`run_scenario --sched-priority`,
@@ -44,10 +49,14 @@ import tempfile
 import time
 import timeit
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
+from cycle_trace import Breakdown, breakdown
 from figures import Figures, cpu_model
+from mcap.reader import make_reader
 
+from rail_abs_controller.tracing import TRACE_ENV
 from rail_abs_sim.bag import read_bag
 from rail_abs_sim.graph import isolated_env
 from rail_abs_sim.model.plant import Plant
@@ -87,9 +96,25 @@ def ping_pong(count: int, domain: int, priority: int = 0) -> list[float]:
     return json.loads(out.stdout)
 
 
-def graph_run(out: Path, mode: str, domain: int, *extra: str) -> tuple[float, float, Path]:
-    """(loop wall time, runner wall time, run folder) of the scenario's stop at 100 Hz."""
-    start = time.perf_counter()
+class Run(NamedTuple):
+    """One run_scenario of the scenario's stop at 100 Hz: wall times (s) and its folder."""
+
+    loop: float  # the plant's step loop, from its "running" to its "run over" log line
+    wall: float  # the whole run_scenario, start to report
+    before: float  # from the start to the loop: imports, discovery, the graph's connection
+    folder: Path
+
+    @property
+    def after(self) -> float:
+        """From the end of the loop to the report: the stop, the bag's check, the plots."""
+        return self.wall - self.before - self.loop
+
+
+def graph_run(out: Path, mode: str, domain: int, *extra: str, trace: Path | None = None) -> Run:
+    """The scenario's stop at 100 Hz through run_scenario; trace: the nodes' message traces go
+    there (RAIL_ABS_TRACE)."""
+    run_env = env(domain) | ({TRACE_ENV: str(trace)} if trace else {})
+    start_epoch, start = time.time(), time.perf_counter()
     subprocess.run(
         [
             "run_scenario",
@@ -105,7 +130,7 @@ def graph_run(out: Path, mode: str, domain: int, *extra: str) -> tuple[float, fl
             str(domain),
             *extra,
         ],
-        env=env(domain),
+        env=run_env,
         check=True,
         capture_output=True,
         timeout=600,
@@ -114,7 +139,8 @@ def graph_run(out: Path, mode: str, domain: int, *extra: str) -> tuple[float, fl
     stamps = dict(
         (kind, float(t)) for t, kind in STAMP.findall((out / "logs/plant.log").read_text())
     )
-    return stamps["run over"] - stamps["running"], wall, out
+    loop = stamps["run over"] - stamps["running"]
+    return Run(loop, wall, stamps["running"] - start_epoch, out)
 
 
 def replay(bag: Path, out: Path, domain: int) -> float:
@@ -155,17 +181,16 @@ def lockstep_runs(
     *extra: str,
     round_trips: int = 0,
     baselines: tuple[int, ...] = (0,),
-) -> tuple[list[float], list[dict[int, float]], Path]:
-    """Loop wall times of repeat lock-step runs; with round_trips > 0, just before each run the
-    median ping-pong at each priority of baselines (this machine's speed drifts by up to half
-    within minutes); the folder of the last run."""
-    loops, pings = [], []
+) -> tuple[list[Run], list[dict[int, float]]]:
+    """repeat lock-step runs; with round_trips > 0, just before each run the median ping-pong
+    at each priority of baselines (this machine's speed drifts by up to half within
+    minutes)."""
+    pings, runs = [], []
     for i in range(repeat):
         if round_trips:
             pings.append({p: statistics.median(ping_pong(round_trips, 95, p)) for p in baselines})
-        loop, _, run = graph_run(tmp / f"{label}{i}", "lockstep", 80 + i, *extra)
-        loops.append(loop)
-    return loops, pings, run
+        runs.append(graph_run(tmp / f"{label}{i}", "lockstep", 80 + i, *extra))
+    return runs, pings
 
 
 def spread(values: list[float]) -> str:
@@ -191,7 +216,7 @@ def lockstep_report(
     sched = sched_args(priority)
     baselines = (0, priority) if priority else (0,)
     rts = {p: ping_pong(args.round_trips, 91, p) for p in baselines}
-    loops, pings, run = lockstep_runs(
+    runs, pings = lockstep_runs(
         tmp,
         args.repeat,
         f"lockstep{priority}-",
@@ -199,6 +224,7 @@ def lockstep_report(
         round_trips=args.round_trips // args.repeat,
         baselines=baselines,
     )
+    loops, run = [r.loop for r in runs], runs[-1].folder
     truth = read_bag(run / "bag")["/rail/truth/state"]
     sim_time, steps = float(truth.t[-1]), len(truth)
     cycles = [loop / steps for loop in loops]
@@ -226,9 +252,67 @@ def lockstep_report(
         f"{' / '.join(scheduler(b) for b in baselines)}: {measured} ms)"
     )
     print(f"  ratio (cycle - in-process step) / ping-pong: {(cycle - compute) / ping_median:.2f}")
+    startup_report(runs)
+    trace = tmp / f"trace{priority}"
+    traced = graph_run(tmp / f"traced{priority}", "lockstep", 88, *sched, trace=trace)
+    cycle_report(breakdown(trace), traced, figures if not priority else Figures())
     if not priority:
         add_figures(figures, sim_time / statistics.median(loops), cycle, ping_median, compute)
+        add_startup(figures, runs)
     return run, ping_median
+
+
+def startup_report(runs: list[Run]) -> None:
+    """The whole run_scenario against its plant loop (medians of the runs)."""
+    med = {k: statistics.median(getattr(r, k) for r in runs) for k in ("wall", "before", "loop")}
+    after = statistics.median(r.after for r in runs)
+    print(
+        f"  whole run_scenario, start to report: {med['wall']:.2f} s, of which before the "
+        f"loop (imports, discovery, connecting) {med['before']:.2f} s, the plant loop "
+        f"{med['loop']:.2f} s, after it (stop, bag check, report) {after:.2f} s"
+    )
+
+
+def cycle_report(b: Breakdown, run: Run, figures: Figures) -> None:
+    """Where the cycle goes, from the trace of one run (bench/cycle_trace.py); into figures
+    too."""
+    name = SCENARIO[0].name
+    for segment, (mean, median) in [*b.segments.items(), ("the cycle, traced", b.cycle)]:
+        figures.add(f"{name}: {segment}", f"{mean * 1e6:.0f} us (median {median * 1e6:.0f})")
+    cpu_text = ", ".join(f"{node} {t * 1e6:.0f}" for node, t in sorted(b.cpu.items()))
+    figures.add(f"{name}: CPU per step, every thread of each node", f"{cpu_text} us")
+    print(
+        f"  where the cycle goes (one traced run, {b.cycles} cycles; mean and median, us; the "
+        "means add up to the mean cycle):"
+    )
+    for name, (mean, median) in b.segments.items():
+        print(f"    {name:72s} {mean * 1e6:6.1f} {median * 1e6:6.1f}")
+    print(f"    {'cycle':72s} {b.cycle[0] * 1e6:6.1f} {b.cycle[1] * 1e6:6.1f}")
+    sizes = message_sizes(run.folder / "bag")
+    print("  messages per step (bytes, the nodes that take them):")
+    for topic, nodes in b.readers.items():
+        if topic in sizes:
+            print(f"    {topic:28s} {sizes[topic]:5d}  {', '.join(nodes)}")
+    waits = ", ".join(f"{node} {n:.2f}" for node, n in sorted(b.waits.items()))
+    print(f"  CPU per step, every thread (us): {cpu_text}; blocking waits per step: {waits}")
+
+
+def message_sizes(bag: Path) -> dict[str, int]:
+    """The largest message of each topic in a bag (bytes, CDR)."""
+    sizes: dict[str, int] = {}
+    (mcap,) = bag.glob("*.mcap")
+    with mcap.open("rb") as stream:
+        for _, channel, message in make_reader(stream).iter_messages():
+            sizes[channel.topic] = max(sizes.get(channel.topic, 0), len(message.data))
+    return sizes
+
+
+def add_startup(figures: Figures, runs: list[Run]) -> None:
+    name = SCENARIO[0].name
+    wall = statistics.median(r.wall for r in runs)
+    loop = statistics.median(r.loop for r in runs)
+    figures.add(f"{name}: whole run_scenario, start to report, against its plant loop",
+                f"{wall:.2f} s against {loop:.2f} s")  # fmt: skip
 
 
 def add_figures(figures: Figures, factor: float, cycle: float, ping: float, compute: float) -> None:
@@ -246,7 +330,7 @@ def add_figures(figures: Figures, factor: float, cycle: float, ping: float, comp
 def realtime_report(tmp: Path, ping_median: float, priority: int) -> None:
     """Print the real-time mode's command latency and deadline misses at a priority."""
     sched = sched_args(priority)
-    _, _, run = graph_run(tmp / f"realtime{priority}", "realtime", 93, *sched)
+    run = graph_run(tmp / f"realtime{priority}", "realtime", 93, *sched).folder
     timing = read_bag(run / "bag")["/rail/sim/timing"]
     latency = timing["latency"][np.isfinite(timing["latency"])]
     misses = int(timing["deadline_miss"].sum())
@@ -293,12 +377,12 @@ def measure(tmp: Path, args: argparse.Namespace, figures: Figures) -> None:
     if args.lockstep_only:
         return
     sim_time = float(read_bag(run / "bag")["/rail/truth/state"].t[-1])
-    _, wall, _ = graph_run(tmp / "whole", "lockstep", 92)
+    wall = graph_run(tmp / "whole", "lockstep", 92).wall
     print(f"  real-time factor (whole runner, start-up included): {sim_time / wall:.2f}x")
-    every, _, _ = lockstep_runs(tmp, args.repeat, "every", "--driver-every-step")
+    every, _ = lockstep_runs(tmp, args.repeat, "every", "--driver-every-step")
     print(
         "  ... driver answering every state (--driver-every-step): "
-        f"{spread([sim_time / loop for loop in every])}"
+        f"{spread([sim_time / r.loop for r in every])}"
     )
     replay_wall = replay(run / "bag", tmp / "replay", 94)
     print(

@@ -63,13 +63,27 @@ the scorecard's plots come on top of the runs themselves.""",
     ("", ["bench_sweep.py", "--repeat", "1", "--example"], ""),
     (
         "The node graph",
-        ["bench_graph.py", "--lockstep-only", "--repeat", "2", "--round-trips", "1500"],
+        ["bench_graph.py", "--lockstep-only", "--repeat", "3", "--round-trips", "1500"],
         """Lock-step at 100 Hz with the recorder on, the default scheduler; the real-time factor is
 the plant's step loop's (from its "running" to its "run over"), the median of the runs. The
 ping-pong is a bare rclpy round trip between two processes (`bench/pingpong.py`), measured in
-the same run. A lock-step cycle carries the plant's truth state, sensors and brake status to the
-controller and its command back, through DDS, with the recorder taking every message on the
-same two cores.""",
+the same run. The whole run_scenario runs from its start to its report: the nodes' start-up and
+discovery come before the plant loop, and the stop, the bag's check and the plots after it.
+
+A cycle runs from the plant's take of the command answering step k to its take of the command
+answering k + 1. In between, the plant publishes the truth state and the sensors of k + 1 (packed
+while the command was in flight), and its supervision, step and brake status follow; where the
+controller reads the brake status too (rule_based), the three go out together once the
+supervision is done. The controller takes its inputs, steps, and publishes its command. The
+breakdown rows come from one more run with every node's message trace on (`RAIL_ABS_TRACE`,
+`bench/cycle_trace.py`): the DDS samples' source and reception times, and each take. Their
+means add up to the traced cycle (the trace itself costs a few us per message). bench_graph.py
+also prints the messages of a step, their sizes and readers.
+
+Every message of a step also reaches the recorder, on the same two cores. With the default
+scheduler the runner therefore puts the plant and the controller each on a CPU of its own and
+the recorder's DDS threads at SCHED_IDLE, so that neither node waits for a core behind them
+(`run_scenario --no-cpu-pinning` lets the two run anywhere).""",
     ),
 )
 

@@ -199,9 +199,8 @@ def start_slow_node(
 
 
 def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):
-    """`nice` is for the Python thread that writes the bag. The DDS threads keep their priority
-    and empty the shared-memory queues at once: renicing them as well gained nothing measurable
-    (docs/benchmarks.md) and could let a queue overflow under load."""
+    """`nice` is for the Python thread that writes the bag; the DDS threads keep their
+    priority (idle_dds_threads, below, is what lowers them)."""
     params = {"bag": str(tmp_path / "bag"), "nice": 7}
     log = tmp_path / "node.log"
     process = start(node_argv("rail_abs_sim", "recorder", params), log, STARTED["recorder"])
@@ -218,6 +217,31 @@ def test_recorder_nice_lowers_its_writer_thread_only(tmp_path):
     assert len(niceness) > 5, niceness  # the DDS threads
     assert set(niceness.values()) == {0}, niceness
     assert process.returncode == 0, log.read_text()
+
+
+def test_recorder_idle_dds_threads_puts_all_but_its_writer_thread_on_sched_idle(tmp_path):
+    """What run_scenario sets with the default scheduler: the DDS threads take every message
+    of the run on CPU time that the lock-step nodes leave; the thread that writes the bag keeps
+    the default policy, and its niceness."""
+    params = {"bag": str(tmp_path / "bag"), "nice": 7, "idle_dds_threads": "true"}
+    log = tmp_path / "node.log"
+    process = start(node_argv("rail_abs_sim", "recorder", params), log, STARTED["recorder"])
+    try:
+        tids = [int(task.name) for task in Path(f"/proc/{process.pid}/task").iterdir()]
+        policies = {tid: os.sched_getscheduler(tid) for tid in tids}
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=20)
+    assert policies.pop(process.pid) == os.SCHED_OTHER, "the main thread"
+    assert len(policies) > 5, policies  # the DDS threads
+    assert set(policies.values()) == {os.SCHED_IDLE}, policies
+    assert process.returncode == 0, log.read_text()
+
+
+def test_recorder_refuses_idle_dds_threads_at_fifo(tmp_path):
+    fifo_or_skip(7)
+    params = {"bag": str(tmp_path / "bag"), "idle_dds_threads": "true", "sched_priority": 7}
+    assert "idle_dds_threads" in refusal(node_argv("rail_abs_sim", "recorder", params))
 
 
 FIFO_NODES = ["plant", "controller_host", "recorder"]  # what --sched-priority sets

@@ -63,6 +63,7 @@ from rail_abs_controller.ros import (
     take_newest,
     wait_for_subscribers,
 )
+from rail_abs_controller.scheduling import cpus_text
 from rail_abs_msgs.msg import (
     AbsStatus,
     AxleSpeed,
@@ -210,7 +211,7 @@ class ControllerHost(Node):
         check_overrides(self)
         self.get_logger().info(
             f"controller plugin {self._plugin_cls.NAME!r} {self._plugin_params}, "
-            f"reading {sorted({'state', *sources})} and the demand"
+            f"reading {sorted({'state', *sources})} and the demand, on CPU(s) {cpus_text()}"
         )
 
     def _on_raw(self, source: str, reader: ViewReader, data: bytes) -> None:
@@ -439,23 +440,22 @@ def controller_input(
     accelerometer = math.nan
     if sensors is not None and sensors.has_accelerometer:
         accelerometer = float(sensors.acceleration)
-    return ControllerInput(
-        t=stamp_seconds(state.header.stamp),
-        step=int(state.step),
-        v=float(state.v),
-        acceleration=float(state.acceleration),
-        demand_pressure=float(demand.pressure),
-        wheel_radius=wheel_radius,
-        omega=tuple(
-            0.5 * (wl + wr) for wl, wr in zip(state.omega_left, state.omega_right, strict=True)
-        ),
-        axle_speed_measured=unread if sensors is None else tuple(map(float, sensors.axle_speed)),
-        creepage_x=_larger(state.creepage_x_left, state.creepage_x_right),
-        creepage_y=tuple(float(c) for c in state.creepage_y),
-        slip_resultant=_larger(state.creepage_resultant_left, state.creepage_resultant_right),
-        pressure=unread if status is None else tuple(map(float, status.pressure)),
-        axle_speed_valid=() if sensors is None else tuple(map(bool, sensors.valid)),
-        acceleration_measured=accelerometer,
+    omega = zip(state.omega_left, state.omega_right, strict=True)
+    return ControllerInput.of(
+        stamp_seconds(state.header.stamp),  # t
+        int(state.step),
+        float(state.v),
+        float(state.acceleration),
+        float(demand.pressure),
+        wheel_radius,
+        tuple([0.5 * (float(wl) + float(wr)) for wl, wr in omega]),  # omega
+        unread if sensors is None else tuple(map(float, sensors.axle_speed)),
+        _larger(state.creepage_x_left, state.creepage_x_right),  # creepage_x
+        tuple(map(float, state.creepage_y)),
+        _larger(state.creepage_resultant_left, state.creepage_resultant_right),  # slip_resultant
+        unread if status is None else tuple(map(float, status.pressure)),
+        () if sensors is None else tuple(map(bool, sensors.valid)),  # axle_speed_valid
+        accelerometer,  # acceleration_measured
     )
 
 
@@ -469,7 +469,10 @@ def blind_state(sensors: SensorsView) -> StateView:
 
 
 def _larger(left: Sequence[float], right: Sequence[float]) -> tuple[float, ...]:
-    return tuple(max(float(a), float(b)) for a, b in zip(left, right, strict=True))
+    if len(left) != len(right):
+        msg = f"{len(left)} left wheels, {len(right)} right"
+        raise ValueError(msg)
+    return tuple(map(max, map(float, left), map(float, right)))
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -52,3 +52,9 @@ def idle_other_threads() -> list[str]:
         msg = f"SCHED_IDLE refused here ({exc}); it needs Linux"
         raise SchedulingError(msg) from exc
     return names
+
+
+def cpus_text() -> str:
+    """The CPUs this process may run on (sched_getaffinity), as `taskset --cpu-list` takes
+    them: "0", "0,1"."""
+    return ",".join(str(cpu) for cpu in sorted(os.sched_getaffinity(0)))

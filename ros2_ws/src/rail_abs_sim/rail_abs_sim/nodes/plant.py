@@ -7,8 +7,8 @@ turns them into valve commands, and the model advances one period to t_{k+1}. Wh
 dead time is a period or more, that command reaches the cylinder only after t_{k+1}: in lock-step
 the plant then integrates the period, and packs the truth state and sensors of t_{k+1}, while the
 command is in flight, and queues the command when it comes (Plant.lookahead). The state goes out
-as soon as the command has come, before the supervision; where the controller reads the brake
-status too, the state goes out with it, in one burst, after the supervision. Results do not
+as soon as the command has come, the supervision and the rest of the outputs after it; where the
+controller reads the brake status too, the state goes out with it, in one burst. Results do not
 depend on machine load.
 Real-time mode paces the steps by the wall clock and uses the latest command, measuring latency
 and deadline misses (rail/sim/timing).
@@ -50,6 +50,7 @@ from rail_abs_controller.ros import (
     stamp_ns,
     take_newest,
 )
+from rail_abs_controller.scheduling import cpus_text
 from rail_abs_msgs.msg import (
     AxleSpeed,
     BrakeCommand,
@@ -125,7 +126,7 @@ def declare_parameters(node: Node) -> PlantNodeParams:
                          0.0, 600.0),
         start_timeout=f(node, "start_timeout", 60.0, "wall wait for the graph to connect (s)",
                         0.0, 3600.0),
-        settle_time=f(node, "settle_time", 0.5, "wall wait after the graph connected (s)",
+        settle_time=f(node, "settle_time", 0.1, "wall wait after the graph connected (s)",
                       0.0, 60.0),
         progress_period=f(node, "progress_period", 1.0,
                           "simulated time between progress lines (s)", 0.0, 3600.0),
@@ -190,8 +191,8 @@ class PlantNode(Node):
         # or over)
         self._last_step: int | None = None
         self._state_sent = -1  # the newest step whose truth state and sensors are out
-        # the next state goes out before the supervision, unless the controller waits for the
-        # brake status too, which follows it (compute_ahead)
+        # where the controller reads the brake status too, the next state waits for it, and
+        # every output of a step goes out in one burst (compute_ahead)
         self._state_first = "brake_status" not in params.controller_inputs
         self._published = {name: 0 for name in topics.PLANT_TOPICS}
         self._pubs = {
@@ -271,8 +272,8 @@ class PlantNode(Node):
         self._state_sent = step
 
     def publish_outputs(self, out: PlantOutput, demand: float, state: State | None) -> None:
-        """Step k's messages. Its truth state and sensors (state: packed ahead; None: packed now)
-        go out with the brake status, in one burst, unless they are out already."""
+        """Step k's messages: its truth state and sensors (state: packed ahead; None: packed
+        now), unless they are out already, then the brake status and /clock, in one burst."""
         t_ns = out.k * self.dt_ns
         brake = self._pack_brake(out, t_ns, demand)
         if self._state_sent != out.k:
@@ -502,7 +503,9 @@ class PlantNode(Node):
             self.fail(foreign)
             return
         self.publish_status(0, SimStatus.PHASE_RUNNING, SimStatus.END_NONE, self.params.mode)
-        self.get_logger().info(f"running {self.scenario.name!r} in {self.params.mode} mode")
+        self.get_logger().info(
+            f"running {self.scenario.name!r} in {self.params.mode} mode, on CPU(s) {cpus_text()}"
+        )
         out = self.model.observe()
         period = self.scenario.dt
         next_tick = next_check = time.monotonic()
@@ -552,9 +555,9 @@ class PlantNode(Node):
         """Lock-step: the next period, and its truth state and sensors packed, while step k's
         command is in flight. With a dead time of a period or more that command reaches the
         cylinder later (Plant.lookahead), so the results are the same to the bit and the wait
-        is shorter. For the same reason the next state can go out as soon as the command is in:
-        before the supervision, where the controller does not read the brake status
-        (_state_first), and in one burst with the brake status otherwise. Real time does
+        is shorter. For the same reason the next state can go out as soon as the command is in,
+        before the supervision (_state_first). Where the controller waits for the brake status
+        too, it goes out with it instead: one burst costs less than two. Real time does
         neither: the latency it measures would then include this compute, since the command is
         taken only after it."""
         self.model.advance_ahead()
