@@ -5,6 +5,7 @@ keeps what finished, and its rerun computes only the rest."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -150,4 +151,43 @@ def test_an_interrupted_sweep_keeps_its_cases_and_its_rerun_computes_the_rest(tm
     )  # fmt: skip
     assert again.returncode == 0, again.stderr
     assert f"16 cases, {16 - kept} computed now" in again.stderr
+    same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))
+
+
+def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_path):
+    """Issue 29, item 1: the scheduler SIGKILLed mid-sweep. The runs it had not finished are
+    not results: none is stored, the sweep ends with exit 4 and one sentence, and a rerun on a
+    new cluster computes exactly them, to a table equal to an undisturbed run's."""
+    spec = write_sweep(tmp_path, BIGGER)
+    out = tmp_path / "out"
+    (tmp_path / "first").mkdir()
+    cluster = LocalDask(tmp_path / "first", workers=1)
+    try:
+        run = subprocess.Popen(
+            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        deadline = time.monotonic() + 300
+        while len(list((out / "cases").glob("*.json"))) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        cluster.scheduler.kill()  # SIGKILL, mid-sweep
+        _, err = run.communicate(timeout=120)
+    finally:
+        cluster.stop()
+    assert run.returncode == 4, err
+    assert err.strip().splitlines()[-1].startswith("sweep: the cluster did not run"), err
+    stored = [json.loads(p.read_text()) for p in (out / "cases").glob("*.json")]
+    assert 2 <= len(stored) < 16, len(stored)
+    assert not any(s.get("error") for s in stored), stored
+    (tmp_path / "second").mkdir()
+    cluster = LocalDask(tmp_path / "second", workers=2)
+    try:
+        again = subprocess.run(
+            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
+            capture_output=True, text=True, timeout=600, check=False,
+        )  # fmt: skip
+    finally:
+        cluster.stop()
+    assert again.returncode == 0, again.stderr
+    assert f"16 cases, {16 - len(stored)} computed now, 0 failed" in again.stderr
     same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))

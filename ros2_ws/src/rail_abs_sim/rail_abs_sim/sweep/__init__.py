@@ -14,12 +14,22 @@ from typing import Any
 
 import pandas as pd
 
-from rail_abs_sim.sweep.engine import GRAPH, IN_PROCESS, CaseStore, execute, stored_rows
+from rail_abs_sim.sweep.engine import (
+    GRAPH,
+    IN_PROCESS,
+    CaseStore,
+    ClusterLostError,
+    execute,
+    stored_rows,
+)
 from rail_abs_sim.sweep.engine import Progress as Progress
 from rail_abs_sim.sweep.report import heat_map, summary, table, write_tables
 from rail_abs_sim.sweep.spec import Case, SweepError, SweepSpec, load_sweep
 
-__all__ = ["Case", "SweepError", "SweepResult", "SweepSpec", "load_sweep", "run", "run_spec"]
+__all__ = [
+    "Case", "ClusterLostError", "SweepError", "SweepResult", "SweepSpec", "load_sweep", "run",
+    "run_spec",
+]  # fmt: skip
 
 
 class SweepResult:
@@ -69,7 +79,7 @@ def run_spec(
             job=job,
             progress=progress,
         )
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ClusterLostError):
         if folder is not None:  # what finished is stored; the table of it goes out too
             rows = stored_rows(spec, store, job)
             _write(spec, table(spec, rows), folder, 0, metric)

@@ -4,8 +4,10 @@
           [--metric NAME] [--print-case N] [--quiet]
 
 Exit status: 0 every case ran; 5 the sweep finished but some cases failed (each a row with its
-error, listed in summary.md); 2 bad input, nothing ran; 130 interrupted (SIGINT or SIGTERM):
-every finished case is kept, and a rerun computes only the rest.
+error, listed in summary.md); 4 the cluster did not run some cases (a scheduler gone, workers
+killed past Dask's retries): none of them is stored, every finished case is kept, and a rerun
+computes the rest; 2 bad input, nothing ran; 130 interrupted (SIGINT or SIGTERM): every
+finished case is kept, and a rerun computes only the rest.
 """
 
 from __future__ import annotations
@@ -17,9 +19,9 @@ from pathlib import Path
 
 import yaml
 
-from rail_abs_sim.sweep import SweepError, load_sweep, run_spec
+from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 5, 130
+EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 4, 5, 130
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -59,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sweep: interrupted; the finished cases are kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except ClusterLostError as lost:
+        print(f"sweep: {lost}", file=sys.stderr)
+        return EXIT_CLUSTER_LOST
     finally:
         if bar is not None:
             bar.close()

@@ -256,13 +256,27 @@ def execute_parts(
 Compute = Callable[[Mapping[str, Any]], dict[str, Any]]
 
 
+class ClusterLostError(RuntimeError):
+    """Runs that the cluster could not compute: a future cancelled or lost with its scheduler,
+    or workers killed past Dask's retries. None of them is a case's result, so none is stored:
+    a rerun computes them. (A case that raises in its own run is a row with its error.)"""
+
+    def __init__(self, not_run: int, of: int, reason: str) -> None:
+        self.not_run, self.of, self.reason = not_run, of, reason
+        super().__init__(
+            f"the cluster did not run {not_run} of {of} runs ({reason}); each finished one is "
+            "kept, and a rerun computes the rest"
+        )
+
+
 def _on_dask(
     todo: Sequence[tuple[str, Mapping[str, Any], Compute]],
     finished: Callable[[str, Mapping[str, Any]], None],
     scheduler: str | None,
     workers: int | None,
 ) -> None:
-    """Every (run, document, compute) of todo on one cluster, queued in order."""
+    """Every (run, document, compute) of todo on one cluster, queued in order; ClusterLostError at
+    the end where the cluster could not compute some."""
     from distributed import Client, as_completed  # noqa: PLC0415
 
     if not todo:
@@ -277,11 +291,20 @@ def _on_dask(
             for compute, group in itertools.groupby(todo, key=lambda run: run[2])
             for future in _mapped(client, compute, list(group))
         ]
+        lost: list[str] = []
         try:
             for future in as_completed(futures):
-                finished(future.key.removeprefix("case-"), _result(future))
+                try:
+                    computed = future.result()
+                except Exception as exc:  # the cluster's fault: run_case returns its own errors
+                    lost.append(repr(exc))
+                    continue
+                finished(future.key.removeprefix("case-"), computed)
         finally:
-            client.cancel(futures)
+            with contextlib.suppress(Exception):  # a scheduler that is gone cancels nothing
+                client.cancel(futures)
+    if lost:
+        raise ClusterLostError(len(lost), len(futures), lost[0])
 
 
 def _mapped(
@@ -313,15 +336,6 @@ def embedded_cluster(workers: int) -> Iterator[Any]:
         Client(cluster) as client,
     ):
         yield client
-
-
-def _result(future: Any) -> Mapping[str, Any]:
-    """The case's row, or its error where the cluster could not compute it (a worker that
-    died more often than Dask allows, say)."""
-    try:
-        return future.result()
-    except Exception as exc:
-        return {"end_reason": "error", "wall_time": math.nan, "error": f"on the cluster: {exc!r}"}
 
 
 @contextlib.contextmanager

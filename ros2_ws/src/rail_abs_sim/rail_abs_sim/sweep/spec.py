@@ -41,6 +41,8 @@ from rail_abs_sim.model.scenario import (
 )
 from rail_abs_sim.model.scenario_yaml import parse, read_text
 
+CONTROLLERS_AXIS = ("controller", "controller.name")  # what the controllers key sets
+
 
 class SweepError(ValueError):
     """A sweep file is malformed; the message names the field, the value and what is allowed."""
@@ -149,6 +151,8 @@ def _factors(value: object) -> dict[str, tuple[Any, ...]]:
         here = f"factors.{key}"
         if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
             raise SweepError("factors", key, "a dotted path such as initial.speed")
+        if key in CONTROLLERS_AXIS:  # it would run another plugin than the row's label names
+            raise SweepError(here, raw, "no factor: list the plugins under controllers: [...]")
         values = _values(raw, here)
         if not values:
             raise SweepError(here, raw, "at least one value")

@@ -8,8 +8,10 @@ shell over wsp_test.run).
     wsp_test --compare DIR_A DIR_B ... --out DIR
 
 Exit status: 0 every case passed; 6 the battery ran and some cases failed their criteria (the
-scorecard says which); 5 some runs raised (each case with its error); 2 bad input, nothing ran;
-130 interrupted (every finished run is kept, a rerun computes only the rest).
+scorecard says which); 5 some runs raised (each case with its error); 4 the cluster did not run
+some runs (none of them is stored; every finished run is kept, a rerun computes the rest); 2
+bad input, nothing ran; 130 interrupted (every finished run is kept, a rerun computes only the
+rest).
 """
 
 from __future__ import annotations
@@ -21,12 +23,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rail_abs_sim.runner import node_command, param_pair
+from rail_abs_sim.sweep import ClusterLostError
 from rail_abs_sim.sweep.cli import ProgressBar
 from rail_abs_sim.wsp_test import ControllerUnderTest, ProgrammeError, load_programme, run
 from rail_abs_sim.wsp_test.programme import default_programme
 from rail_abs_sim.wsp_test.scorecard import compare
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_RUNS_FAILED, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 5, 6, 130
+EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST = 0, 2, 4
+EXIT_RUNS_FAILED, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 5, 6, 130
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -97,6 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("wsp_test: interrupted; the finished runs are kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except ClusterLostError as lost:
+        print(f"wsp_test: {lost}", file=sys.stderr)
+        return EXIT_CLUSTER_LOST
     finally:
         if bar is not None:
             bar.close()
