@@ -95,6 +95,18 @@ def sweep_cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "rail_abs_sim.sweep.cli", *args]
 
 
+def sweep_on(spec: Path, out: Path, address: str, cases: int) -> subprocess.Popen:
+    """A sweep on the cluster at address, returned once `cases` cases are stored."""
+    run = subprocess.Popen(
+        sweep_cli(str(spec), "--out", str(out), "--scheduler", address, "--quiet"),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 300
+    while len(list((out / "cases").glob("*.json"))) < cases and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return run
+
+
 def test_a_real_cluster_the_embedded_one_and_a_serial_loop_agree_to_the_bit(tmp_path, local_dask):
     spec = write_sweep(tmp_path, SMALL)
     done = subprocess.run(
@@ -114,13 +126,7 @@ def test_a_real_cluster_the_embedded_one_and_a_serial_loop_agree_to_the_bit(tmp_
 def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, local_dask):
     spec = write_sweep(tmp_path, BIGGER)
     out = tmp_path / "out"
-    run = subprocess.Popen(
-        sweep_cli(str(spec), "--out", str(out), "--scheduler", local_dask.address, "--quiet"),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    deadline = time.monotonic() + 300
-    while len(list((out / "cases").glob("*.json"))) < 2 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    run = sweep_on(spec, out, local_dask.address, cases=2)
     local_dask.workers[0].kill()  # SIGKILL, mid-sweep
     _, err = run.communicate(timeout=600)
     assert run.returncode == 0, err
@@ -163,13 +169,7 @@ def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_p
     (tmp_path / "first").mkdir()
     cluster = LocalDask(tmp_path / "first", workers=1)
     try:
-        run = subprocess.Popen(
-            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        deadline = time.monotonic() + 300
-        while len(list((out / "cases").glob("*.json"))) < 2 and time.monotonic() < deadline:
-            time.sleep(0.05)
+        run = sweep_on(spec, out, cluster.address, cases=2)
         cluster.scheduler.kill()  # SIGKILL, mid-sweep
         _, err = run.communicate(timeout=120)
     finally:
