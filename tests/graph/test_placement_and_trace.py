@@ -16,6 +16,7 @@ import pytest
 
 from rail_abs_controller.tracing import TRACE_ENV, WAIT, read
 from rail_abs_sim.bag import read_bag
+from rail_abs_sim.graph_description import GraphOptions, lockstep_cpus
 from support.graph_run import explain, run_graph
 
 pytestmark = pytest.mark.graph
@@ -57,6 +58,15 @@ def test_the_plant_and_the_controller_each_have_a_cpu_of_their_own(traced):
         assert plant | controller <= allowed
     idle = (run / "logs" / "recorder.log").read_text()
     assert "threads at SCHED_IDLE: dds." in idle, explain(run)
+
+
+def test_no_pinning_at_fifo_or_when_asked():
+    """At SCHED_FIFO a spinning thread would hold its node's one CPU for good."""
+    assert lockstep_cpus(GraphOptions(sched_priority=10)) == ("", "")
+    assert lockstep_cpus(GraphOptions(pin_cpus=False)) == ("", "")
+    if len(os.sched_getaffinity(0)) >= 2:
+        plant, controller = lockstep_cpus(GraphOptions())
+        assert plant and controller and plant != controller
 
 
 def test_no_cpu_pinning_leaves_them_on_every_cpu_and_no_trace_unasked(tmp_path):

@@ -123,14 +123,17 @@ def run_nodes(
 
 def lockstep_cpus(options: GraphOptions) -> tuple[str, str]:
     """The CPUs of the plant and of the controller (as NodeSpec.cpus): the first two this
-    process may run on, one each, where options.pin_cpus asks for it and there are two; any
-    CPU otherwise.
+    process may run on, one each, where options.pin_cpus asks for it, there are two, and the
+    scheduler is the default one; any CPU otherwise.
 
     The lock-step cycle waits on the two in turn, while every message of a step also reaches
     the recorder. On a CPU of its own, each node is woken on it, not moved to wherever the
-    recorder just ran (docs/benchmarks.md). Runs side by side share the two CPUs."""
+    recorder just ran (docs/benchmarks.md). Runs side by side share the two CPUs. Not at
+    SCHED_FIFO: there a thread of a node that spins (a DDS thread did, while its node stopped
+    after its peers) would hold the node's one CPU against every other thread of it, the one
+    that ends the process included."""
     cpus = sorted(os.sched_getaffinity(0))
-    if not options.pin_cpus or len(cpus) < 2:
+    if not options.pin_cpus or options.sched_priority or len(cpus) < 2:
         return "", ""
     return str(cpus[0]), str(cpus[1])
 
