@@ -161,7 +161,7 @@ def test_an_interrupted_sweep_keeps_its_cases_and_its_rerun_computes_the_rest(tm
 
 
 def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_path):
-    """Issue 29, item 1: the scheduler SIGKILLed mid-sweep. The runs it had not finished are
+    """The scheduler SIGKILLed mid-sweep. The runs it had not finished are
     not results: none is stored, the sweep ends with exit 4 and one sentence, and a rerun on a
     new cluster computes exactly them, to a table equal to an undisturbed run's."""
     spec = write_sweep(tmp_path, BIGGER)

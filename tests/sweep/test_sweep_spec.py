@@ -59,8 +59,8 @@ def _with(path: str, value) -> dict:
             _with("factors/controller.params.threshold", [2.0]),
             "factors.controller.params.threshold",
         ),
-        # issue 29, item 2: the controllers axis set twice would run rule_based under the
-        # labels bang_bang and none
+        # the controllers axis set twice would run rule_based under the labels bang_bang and
+        # none
         (_with("factors/controller.name", ["rule_based"]), "factors.controller.name"),
         (_with("factors/controller", [{"name": "rule_based"}]), "factors.controller"),
         (_with("design", {"random": 99}), "design.random"),
