@@ -1,4 +1,4 @@
-"""Issue 17 on real Dask processes: a scheduler and two workers started from the command line
+"""Sweeps on real Dask processes: a scheduler and two workers started from the command line
 on localhost, the embedded LocalCluster, and a plain serial loop give the same table case by
 case, to the bit; a worker SIGKILLed mid-sweep changes nothing; a sweep interrupted by SIGINT
 keeps what finished, and its rerun computes only the rest."""

@@ -1,4 +1,4 @@
-"""Issue 17: sweep files are validated whole before any case runs; each case is a plain
+"""Sweep files are validated whole before any case runs; each case is a plain
 scenario; the serial engine's table, resume and failing cases."""
 
 from __future__ import annotations
