@@ -32,7 +32,7 @@ from rail_abs_controller.cdr import FixedLayout
 from rail_abs_controller.entry import NODE_LOG_ENV
 from rail_abs_controller.errors import CdrLayoutError
 from rail_abs_controller.scheduling import use_fifo_scheduling
-from rail_abs_controller.tracing import Trace, from_environment
+from rail_abs_controller.tracing import from_environment
 
 # Lock-step needs nothing dropped: reliable, with a queue deeper than any burst of a run.
 LOSSLESS_QOS = QoSProfile(
@@ -440,23 +440,13 @@ class MessageLoop:
 
     def _take(self, subs: Sequence[Any]) -> int:
         """Take and dispatch every queued message of subs, in order per subscription."""
-        if self._trace is not None:
-            return self._take_traced(subs, self._trace)
-        taken = 0
+        trace, taken = self._trace, 0
         for sub in subs:
             while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                start = 0 if trace is None else time.time_ns()
                 sub.callback(info[0])
-                taken += 1
-        return taken
-
-    @staticmethod
-    def _take_traced(subs: Sequence[Any], trace: Trace) -> int:
-        taken = 0
-        for sub in subs:
-            while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                start = time.time_ns()
-                sub.callback(info[0])
-                trace.note(sub.topic_name, info[0], info[1], start)
+                if trace is not None:
+                    trace.note(sub.topic_name, info[0], info[1], start)
                 taken += 1
         return taken
 

@@ -17,10 +17,7 @@ def use_fifo_scheduling(priority: int, name: str = "parameter sched_priority") -
     In lock-step the cycle waits on the plant and the controller in turn; at a real-time
     priority neither waits for a core behind the recorder (bench/bench_graph.py)."""
     try:
-        param = os.sched_param(priority)
-        for tid in os.listdir("/proc/self/task"):
-            with suppress(ProcessLookupError):  # a thread that has ended meanwhile
-                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+        _set_policy(os.SCHED_FIFO, priority)
     except (AttributeError, OSError) as exc:  # AttributeError: no sched_setscheduler (not Linux)
         msg = (
             f"{name} = {priority}: SCHED_FIFO refused here ({exc}); it needs Linux and "
@@ -39,18 +36,23 @@ def idle_other_threads() -> list[str]:
     and its receiving threads otherwise take a core that the plant or the controller waits for
     (docs/benchmarks.md). SCHED_IDLE needs no privilege; where it is refused (not Linux),
     SchedulingError."""
-    own = threading.get_native_id()
-    names = []
     try:
-        for tid in map(int, os.listdir("/proc/self/task")):
-            if tid == own:
-                continue
-            with suppress(ProcessLookupError, FileNotFoundError):  # a thread that has ended
-                os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
-                names.append(Path(f"/proc/self/task/{tid}/comm").read_text().strip())
+        return _set_policy(os.SCHED_IDLE, 0, but=threading.get_native_id())
     except (AttributeError, OSError) as exc:
         msg = f"SCHED_IDLE refused here ({exc}); it needs Linux"
         raise SchedulingError(msg) from exc
+
+
+def _set_policy(policy: int, priority: int, but: int | None = None) -> list[str]:
+    """Put every thread of this process (but the one of native id `but`) on policy at priority;
+    the names of those set. A thread that ends meanwhile is left out."""
+    names = []
+    for tid in map(int, os.listdir("/proc/self/task")):
+        if tid == but:
+            continue
+        with suppress(ProcessLookupError, FileNotFoundError):
+            os.sched_setscheduler(tid, policy, os.sched_param(priority))
+            names.append(Path(f"/proc/self/task/{tid}/comm").read_text().strip())
     return names
 
 

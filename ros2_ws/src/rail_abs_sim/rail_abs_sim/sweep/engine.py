@@ -278,6 +278,7 @@ def _on_dask(
     """Every (run, document, compute) of todo on one cluster, queued in order; ClusterLostError at
     the end where the cluster could not compute some."""
     from distributed import Client, as_completed  # noqa: PLC0415
+    from distributed.comm.core import CommClosedError  # noqa: PLC0415
 
     if not todo:
         return
@@ -301,7 +302,7 @@ def _on_dask(
                     continue
                 finished(future.key.removeprefix("case-"), computed)
         finally:
-            with contextlib.suppress(Exception):  # a scheduler that is gone cancels nothing
+            with contextlib.suppress(CommClosedError, OSError):  # a scheduler that is gone
                 client.cancel(futures)
     if lost:
         raise ClusterLostError(len(lost), len(futures), lost[0])
