@@ -67,32 +67,49 @@ install_venv() {
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$ROOT/requirements.lock"
   "$VENV/bin/python" "$ROOT/scripts/patch_wheels.py" "$VENV" >&2
   stamp_set lock "$want"
-  rm -f "$STAMPS/build"  # new wheels: rebuild the workspace
+  rm -f "$STAMPS"/build-*  # new wheels: rebuild the workspace
+}
+
+PACKAGES=(rail_abs_msgs rail_abs_controller rail_abs_sim)
+
+package_hash() {
+  # RAIL_ABS_PURE_PYTHON=1 builds the model without mypyc (rail_abs_sim/setup.py): part of its key
+  local extra=""
+  [ "$1" = rail_abs_sim ] && extra="pure=${RAIL_ABS_PURE_PYTHON:-}"
+  (cd "$WS/src/$1" && find . -type f -not -name '*.pyc' -not -path '*/__pycache__/*' | LC_ALL=C sort | xargs sha256sum; echo "$extra") | sha256sum | cut -d' ' -f1
 }
 
 build_workspace() {
-  local want
-  # RAIL_ABS_PURE_PYTHON=1 builds the model without mypyc (rail_abs_sim/setup.py): part of the key
-  want=$( (cd "$WS/src" && find . -type f -not -name '*.pyc' -not -path '*/__pycache__/*' | LC_ALL=C sort | xargs sha256sum; echo "pure=${RAIL_ABS_PURE_PYTHON:-}") | sha256sum | cut -d' ' -f1)
-  if stamp_ok build "$want" && [ -f "$WS/install/setup.bash" ]; then return 0; fi
-  say "building the workspace with colcon"
-  # colcon and setuptools leave built and installed files in place: an earlier build's compiled
-  # modules would shadow the .py files of modules the build no longer compiles (or, pure, none)
-  rm -rf "$WS/build/rail_abs_sim"
-  if [ -d "$WS/install/rail_abs_sim" ]; then
-    find "$WS/install/rail_abs_sim" -name '*.so' -delete
-    remove_stale_modules
+  # each package is built when its own files have changed: the two Python packages generate
+  # nothing from the messages, so an edited .msg rebuilds rail_abs_msgs alone
+  local pkg changed=()
+  for pkg in "${PACKAGES[@]}"; do
+    if ! stamp_ok "build-$pkg" "$(package_hash "$pkg")" || [ ! -d "$WS/install/$pkg" ]; then
+      changed+=("$pkg")
+    fi
+  done
+  [ -f "$WS/install/setup.bash" ] || changed=("${PACKAGES[@]}")
+  [ "${#changed[@]}" -gt 0 ] || return 0
+  say "building the workspace with colcon: ${changed[*]}"
+  if [[ " ${changed[*]} " == *" rail_abs_sim "* ]]; then
+    # colcon and setuptools leave built and installed files in place: an earlier build's compiled
+    # modules would shadow the .py files of modules the build no longer compiles (or, pure, none)
+    rm -rf "$WS/build/rail_abs_sim"
+    if [ -d "$WS/install/rail_abs_sim" ]; then
+      find "$WS/install/rail_abs_sim" -name '*.so' -delete
+      remove_stale_modules
+    fi
   fi
   (
     # shellcheck disable=SC1091
     source "$ROOT/scripts/venv_env.sh"
     cd "$WS"
-    colcon build --event-handlers console_cohesion- \
+    colcon build --packages-select "${changed[@]}" --event-handlers console_cohesion- \
       --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$STAMPS/colcon.log" 2>&1 \
       || { tail -n 60 "$STAMPS/colcon.log" >&2; exit 1; }
   ) || die "colcon build failed; full log in $STAMPS/colcon.log"
-  warm_kernel
-  stamp_set build "$want"
+  if [[ " ${changed[*]} " == *" rail_abs_sim "* ]]; then warm_kernel; fi
+  for pkg in "${changed[@]}"; do stamp_set "build-$pkg" "$(package_hash "$pkg")"; done
 }
 
 remove_stale_modules() {

@@ -137,7 +137,7 @@ def test_unreachable_package_index_is_named(tmp_path):
 @pytest.mark.slow
 def test_a_changed_msg_triggers_a_rebuild(tmp_path):
     """In a copy of the checkout (sharing the venv): nothing changed, no build; a .msg edited, a
-    rebuild, whose generated code carries the edit."""
+    rebuild of the message package alone, whose generated code carries the edit."""
     root = tmp_path / "repo"
     (root / "ros2_ws").mkdir(parents=True)
     for name in ("scripts", ".stamps"):
@@ -154,6 +154,6 @@ def test_a_changed_msg_triggers_a_rebuild(tmp_path):
     msg.write_text(msg.read_text() + "# a comment added by the rebuild test\n")
     changed = run_setup(env["PATH"], root)
     assert changed.returncode == 0, changed.stderr
-    assert "building the workspace" in changed.stderr
+    assert "building the workspace with colcon: rail_abs_msgs\n" in changed.stderr
     installed = root / "ros2_ws/install/rail_abs_msgs/share/rail_abs_msgs/msg/BrakeDemand.msg"
     assert "added by the rebuild test" in installed.read_text()
