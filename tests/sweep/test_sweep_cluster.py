@@ -95,11 +95,13 @@ def sweep_cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "rail_abs_sim.sweep.cli", *args]
 
 
-def sweep_on(spec: Path, out: Path, address: str, cases: int) -> subprocess.Popen:
+def sweep_on(
+    spec: Path, out: Path, address: str, cases: int, env: dict[str, str] | None = None
+) -> subprocess.Popen:
     """A sweep on the cluster at address, returned once `cases` cases are stored."""
     run = subprocess.Popen(
         sweep_cli(str(spec), "--out", str(out), "--scheduler", address, "--quiet"),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     deadline = time.monotonic() + 300
     while len(list((out / "cases").glob("*.json"))) < cases and time.monotonic() < deadline:
@@ -191,3 +193,83 @@ def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_p
     assert again.returncode == 0, again.stderr
     assert f"16 cases, {16 - len(stored)} computed now, 0 failed" in again.stderr
     same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))
+
+
+def test_a_stopped_scheduler_ends_the_sweep_with_exit_4_and_the_rerun_completes_it(tmp_path):
+    """The scheduler SIGSTOPped mid-sweep: its connection stays open and nothing answers. The
+    client's look at it times out, the sweep ends with exit 4 naming the timeout, keeps what
+    finished, and a rerun once it runs again computes the rest, to an undisturbed run's table."""
+    spec = write_sweep(tmp_path, BIGGER)
+    out = tmp_path / "out"
+    cluster = LocalDask(tmp_path, workers=1)
+    try:
+        env = {**os.environ, "RAIL_ABS_CLUSTER_TIMEOUT": "5"}
+        run = sweep_on(spec, out, cluster.address, cases=2, env=env)
+        cluster.scheduler.send_signal(signal.SIGSTOP)
+        try:
+            _, err = run.communicate(timeout=120)
+        finally:
+            cluster.scheduler.send_signal(signal.SIGCONT)
+        stored = len(list((out / "cases").glob("*.json")))
+        again = subprocess.run(
+            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
+            capture_output=True, text=True, timeout=600, check=False,
+        )  # fmt: skip
+    finally:
+        cluster.stop()
+    assert run.returncode == 4, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("sweep: the cluster did not run") and "did not answer within 5 s" in last
+    assert 2 <= stored < 16
+    assert again.returncode == 0, again.stderr
+    assert f"16 cases, {16 - stored} computed now, 0 failed" in again.stderr
+    same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))
+
+
+@pytest.mark.parametrize("server", ["http", "stopped"])
+def test_a_scheduler_that_does_not_answer_at_the_start_is_exit_4_and_nothing_stored(
+    tmp_path, server
+):
+    """A port that speaks HTTP, and a scheduler SIGSTOPped before the sweep: both accept the
+    connection and never answer as Dask does (Client() alone waits forever on them). The
+    sweep gives up after RAIL_ABS_CLUSTER_TIMEOUT s."""
+    spec = write_sweep(tmp_path, SMALL)
+    if server == "http":
+        port = free_port()
+        argv = [sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"]
+        proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        address = f"tcp://127.0.0.1:{port}"
+        wait_for_port(port)
+    else:
+        cluster = LocalDask(tmp_path, workers=1)
+        proc, address = cluster.scheduler, cluster.address
+        proc.send_signal(signal.SIGSTOP)
+    try:
+        done = subprocess.run(
+            sweep_cli(str(spec), "--out", str(tmp_path / "out"), "--scheduler", address, "--quiet"),
+            capture_output=True, text=True, timeout=120, check=False,
+            env={**os.environ, "RAIL_ABS_CLUSTER_TIMEOUT": "3"},
+        )  # fmt: skip
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        if server == "http":
+            proc.kill()
+            proc.wait()
+        else:
+            cluster.stop()
+    assert done.returncode == 4, done.stderr
+    assert done.stderr.strip().splitlines() == [
+        f"sweep: the cluster did not run 12 of 12 runs (no Dask scheduler answered at {address}: "
+        f"no answer within 3 s); each finished one is kept, and a rerun computes the rest"
+    ]
+    assert not list((tmp_path / "out").glob("cases/*.json"))
+
+
+def wait_for_port(port: int) -> None:
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        with socket.socket() as sock:
+            if sock.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"nothing listens on port {port}")

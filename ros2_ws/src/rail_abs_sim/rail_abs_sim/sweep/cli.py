@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 
 from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
+from rail_abs_sim.sweep.engine import cluster_timeout, scheduler_address_error
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 4, 5, 130
 
@@ -81,8 +82,9 @@ def _check(args: argparse.Namespace, cases: int) -> None:
         raise SweepError("--print-case", args.print_case, f"a case index 0 to {cases - 1}")
     if args.print_case is None and args.out is None:
         raise SweepError("--out", None, "a results folder")
-    if args.scheduler is not None and "://" not in args.scheduler:
-        raise SweepError("--scheduler", args.scheduler, "an address such as tcp://host:8786")
+    if args.scheduler is not None and (error := scheduler_address_error(args.scheduler)):
+        raise SweepError("--scheduler", args.scheduler, error)
+    cluster_timeout()  # ValueError where RAIL_ABS_CLUSTER_TIMEOUT is not a number of seconds
 
 
 class ProgressBar:

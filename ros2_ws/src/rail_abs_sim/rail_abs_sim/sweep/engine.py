@@ -29,6 +29,11 @@ from rail_abs_sim.sweep.spec import Case, SweepSpec
 ROW_KEYS = ("case", "key", "controller", "seed")  # then the factors, the metrics, the outcome
 OUTCOME = ("end_reason", "wall_time", "error")
 RETRIES = 2  # a case's reruns where its worker died or it raised on the cluster's side
+# wall time a scheduler has to answer, at the start and at each look while the runs go on (s);
+# RAIL_ABS_CLUSTER_TIMEOUT sets another
+CLUSTER_TIMEOUT, CLUSTER_TIMEOUT_ENV = 20.0, "RAIL_ABS_CLUSTER_TIMEOUT"
+WATCH_PERIOD = 5.0  # wall time between looks at the scheduler while the runs go on (s)
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # Dask's transports between processes
 
 
 def code_version() -> str:
@@ -269,6 +274,39 @@ class ClusterLostError(RuntimeError):
         )
 
 
+def cluster_timeout() -> float:
+    """CLUSTER_TIMEOUT, or RAIL_ABS_CLUSTER_TIMEOUT's seconds (ValueError: not 1 to 600)."""
+    text = os.environ.get(CLUSTER_TIMEOUT_ENV)
+    if text is None:
+        return CLUSTER_TIMEOUT
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = math.nan
+    if not 1.0 <= seconds <= 600.0:
+        raise ValueError(f"{CLUSTER_TIMEOUT_ENV} = {text!r} is invalid: allowed 1 to 600 (s)")
+    return seconds
+
+
+def scheduler_address_error(address: str) -> str | None:
+    """What is wrong with a --scheduler address (None: nothing), checked before connecting:
+    a scheme of SCHEDULER_SCHEMES, then a host and a port of 1 to 65535."""
+    from distributed.comm.addressing import parse_address, parse_host_port  # noqa: PLC0415
+
+    allowed = f"an address such as tcp://HOST:8786 (schemes {', '.join(SCHEDULER_SCHEMES)})"
+    try:
+        scheme, location = parse_address(address, strict=True)
+        if scheme not in SCHEDULER_SCHEMES:
+            return f"{allowed}; {scheme}:// is not one"
+        if scheme != "ucx":
+            host, port = parse_host_port(location)
+            if not host or not 1 <= int(port) <= 65535:
+                return f"{allowed}, with a host and a port of 1 to 65535"
+    except (ValueError, TypeError) as err:
+        return f"{allowed} ({err})"
+    return None
+
+
 def _on_dask(
     todo: Sequence[tuple[str, Mapping[str, Any], Compute]],
     finished: Callable[[str, Mapping[str, Any]], None],
@@ -276,8 +314,8 @@ def _on_dask(
     workers: int | None,
 ) -> None:
     """Every (run, document, compute) of todo on one cluster, queued in order; ClusterLostError at
-    the end where the cluster could not compute some."""
-    from distributed import Client, as_completed  # noqa: PLC0415
+    the end where the cluster could not compute some, or at once where its scheduler cannot be
+    reached or stops answering."""
     from distributed.comm.core import CommClosedError  # noqa: PLC0415
 
     if not todo:
@@ -286,7 +324,7 @@ def _on_dask(
         if scheduler is None:
             client = stack.enter_context(embedded_cluster(workers or os.cpu_count() or 1))
         else:
-            client = stack.enter_context(Client(scheduler, timeout="20s"))
+            client = stack.enter_context(_client(scheduler, len(todo)))
         futures = [  # one map per run of the same compute: a sweep's thousands at once
             future
             for compute, group in itertools.groupby(todo, key=lambda run: run[2])
@@ -294,7 +332,7 @@ def _on_dask(
         ]
         lost: list[str] = []
         try:
-            for future in as_completed(futures):
+            for future in _watched(client, futures):
                 try:
                     computed = future.result()
                 except Exception as exc:  # the cluster's fault: run_case returns its own errors
@@ -306,6 +344,90 @@ def _on_dask(
                 client.cancel(futures)
     if lost:
         raise ClusterLostError(len(lost), len(futures), lost[0])
+
+
+@contextlib.contextmanager
+def _client(address: str, runs: int) -> Iterator[Any]:
+    """A client of the scheduler at address, which must answer within cluster_timeout() s."""
+    from distributed import Client  # noqa: PLC0415
+
+    if (error := scheduler_address_error(address)) is not None:
+        raise ValueError(f"scheduler {address!r}: allowed {error}")
+    timeout = cluster_timeout()
+    unanswered = f"no Dask scheduler answered at {address}"
+    try:
+        identity = probe_scheduler(address, timeout)
+    except (OSError, TimeoutError) as err:
+        raise ClusterLostError(runs, runs, f"{unanswered}: {err}") from None
+    if identity.get("type") != "Scheduler":
+        kind = identity.get("type", "something else")
+        raise ClusterLostError(runs, runs, f"{address} is a {kind}, not a Dask scheduler")
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as err:
+        raise ClusterLostError(runs, runs, f"{unanswered}: {err}") from None
+    with client:
+        yield client
+
+
+def probe_scheduler(address: str, timeout: float) -> dict[str, Any]:
+    """The identity of the Dask server at address (its "type" is "Scheduler" for a scheduler);
+    TimeoutError where nothing answers as Dask does within timeout s (a stopped scheduler, an
+    HTTP server), OSError where nothing listens. Client() itself waits forever on such a port."""
+    import asyncio  # noqa: PLC0415
+
+    from distributed.comm import connect  # noqa: PLC0415
+    from distributed.comm.core import CommClosedError  # noqa: PLC0415
+
+    async def identity() -> dict[str, Any]:
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            answer = await comm.read()
+        finally:
+            comm.abort()
+        return answer if isinstance(answer, dict) else {}
+
+    try:
+        return asyncio.run(asyncio.wait_for(identity(), timeout))
+    except TimeoutError:
+        raise TimeoutError(f"no answer within {timeout:g} s") from None
+    except CommClosedError as err:
+        raise OSError(f"the connection closed ({err})") from None
+
+
+def _watched(client: Any, futures: Sequence[Any]) -> Iterator[Any]:
+    """futures as they complete; every WATCH_PERIOD s the scheduler must answer within
+    cluster_timeout() s, or ClusterLostError names it (a stopped or hung scheduler: its futures
+    would wait forever)."""
+    from distributed import as_completed  # noqa: PLC0415
+
+    completed = as_completed(futures)
+    total, done = len(futures), 0
+    next_look = time.monotonic() + WATCH_PERIOD
+    while not completed.is_empty():
+        batch = completed.next_batch(block=False)
+        done += len(batch)
+        yield from batch
+        if time.monotonic() >= next_look:
+            _look(client, total - done, total, cluster_timeout())
+            next_look = time.monotonic() + WATCH_PERIOD
+        elif not batch:
+            time.sleep(0.05)
+
+
+def _look(client: Any, not_run: int, total: int, timeout: float) -> None:
+    from distributed.comm.core import CommClosedError  # noqa: PLC0415
+
+    address = client.scheduler.address
+    try:
+        client.sync(client.scheduler.identity, callback_timeout=timeout)
+    except TimeoutError:
+        reason = f"the scheduler at {address} did not answer within {timeout:g} s"
+        raise ClusterLostError(not_run, total, reason) from None
+    except (OSError, CommClosedError) as err:
+        reason = f"the scheduler at {address} is gone ({err})"
+        raise ClusterLostError(not_run, total, reason) from None
 
 
 def _mapped(

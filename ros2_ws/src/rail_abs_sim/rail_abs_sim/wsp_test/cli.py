@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +26,11 @@ from pathlib import Path
 from rail_abs_sim.runner import node_command, param_pair
 from rail_abs_sim.sweep import ClusterLostError
 from rail_abs_sim.sweep.cli import ProgressBar
+from rail_abs_sim.sweep.engine import (
+    CLUSTER_TIMEOUT_ENV,
+    cluster_timeout,
+    scheduler_address_error,
+)
 from rail_abs_sim.wsp_test import ControllerUnderTest, ProgrammeError, load_programme, run
 from rail_abs_sim.wsp_test.programme import default_programme
 from rail_abs_sim.wsp_test.scorecard import compare
@@ -151,8 +157,13 @@ def _check(args: argparse.Namespace) -> None:
         raise ProgrammeError("--workers", args.workers, "1 to 256")
     if args.references is not None and args.references.exists() and not args.references.is_dir():
         raise ProgrammeError("--references", str(args.references), "a folder")
-    if args.scheduler is not None and "://" not in args.scheduler:
-        raise ProgrammeError("--scheduler", args.scheduler, "an address such as tcp://host:8786")
+    if args.scheduler is not None and (error := scheduler_address_error(args.scheduler)):
+        raise ProgrammeError("--scheduler", args.scheduler, error)
+    try:
+        cluster_timeout()
+    except ValueError as err:
+        value = os.environ[CLUSTER_TIMEOUT_ENV]
+        raise ProgrammeError(CLUSTER_TIMEOUT_ENV, value, "1 to 600 (s)") from err
 
 
 def _compare(args: argparse.Namespace) -> int:
