@@ -178,7 +178,7 @@ def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_p
         cluster.stop()
     assert run.returncode == 4, err
     assert err.strip().splitlines()[-1].startswith("sweep: the cluster did not run"), err
-    stored = [json.loads(p.read_text()) for p in (out / "cases").glob("*.json")]
+    stored = [json.loads(p.read_text())["row"] for p in (out / "cases").glob("*.json")]
     assert 2 <= len(stored) < 16, len(stored)
     assert not any(s.get("error") for s in stored), stored
     (tmp_path / "second").mkdir()

@@ -3,6 +3,9 @@ scheduler address; the store they resume from is checked, case file by case file
 
 from __future__ import annotations
 
+import json
+
+import pandas as pd
 import pytest
 
 from rail_abs_sim.sweep import cli as sweep_cli
@@ -31,3 +34,37 @@ def test_a_bad_cluster_timeout_is_bad_input(tmp_path, capsys, monkeypatch, value
     spec = write_sweep(tmp_path, SMALL)
     assert sweep_cli.main([str(spec), "--out", str(tmp_path / "out")]) == 2
     assert f"RAIL_ABS_CLUSTER_TIMEOUT = {value!r} is invalid" in capsys.readouterr().err
+
+
+DAMAGES = ["{}", '{"stopping_distance": 1.0}', "[1, 2]", '"hello"', "42", "{cut sho"]
+
+
+def test_a_damaged_store_is_recomputed_and_counted(tmp_path, capsys):
+    """Case files that are no valid record (empty, a bare row, not a mapping, cut short, another
+    case's, another code's) are computed again, named in the summary line, and the table is the
+    undisturbed one; the valid files are reused."""
+    spec = write_sweep(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert sweep_cli.main([str(spec), "--out", str(out), "--serial", "--quiet"]) == 0
+    undisturbed = pd.read_parquet(out / "results.parquet")
+    files = sorted((out / "cases").glob("*.json"))
+    for path, text in zip(files, DAMAGES, strict=False):
+        path.write_text(text)
+    records = [json.loads(p.read_text()) for p in files[len(DAMAGES) :][:3]]
+    swapped, old_code, wrong_tag = records
+    swapped["key"] = "0" * 24
+    old_code["code"] = "0" * 16
+    wrong_tag["tag"] = "graph"
+    for path, record in zip(files[len(DAMAGES) :], records, strict=False):
+        path.write_text(json.dumps(record))
+    capsys.readouterr()
+    assert sweep_cli.main([str(spec), "--out", str(out), "--serial", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "12 cases, 9 computed now, 0 failed" in err
+    assert "9 stored case file(s) were not valid records and were computed again" in err
+    again = pd.read_parquet(out / "results.parquet")
+    columns = [c for c in again.columns if c != "wall_time"]
+    pd.testing.assert_frame_equal(again[columns], undisturbed[columns], check_exact=True)
+    for path in files:
+        record = json.loads(path.read_text())
+        assert record["key"] == path.stem and set(record) == {"key", "code", "tag", "row"}

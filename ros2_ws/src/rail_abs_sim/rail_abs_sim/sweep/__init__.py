@@ -35,10 +35,13 @@ __all__ = [
 class SweepResult:
     """What a sweep gives besides its table: the cases computed now, and the files written."""
 
-    def __init__(self, frame: pd.DataFrame, computed: int, files: list[Path]) -> None:
+    def __init__(
+        self, frame: pd.DataFrame, computed: int, files: list[Path], damaged: tuple[Path, ...] = ()
+    ) -> None:
         self.frame = frame
         self.computed = computed  # cases run in this call (the rest were stored)
         self.files = files
+        self.damaged = damaged  # stored case files that were no valid record: computed again
 
     @property
     def failed(self) -> int:
@@ -86,7 +89,7 @@ def run_spec(
         raise
     frame = table(spec, rows)
     files = [] if folder is None else _write(spec, frame, folder, computed, metric)
-    return SweepResult(frame, computed, files)
+    return SweepResult(frame, computed, files, tuple(sorted(store.damaged)))
 
 
 def _write(

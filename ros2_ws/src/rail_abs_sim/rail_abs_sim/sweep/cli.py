@@ -70,6 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             bar.close()
     print(f"sweep {spec.name}: {len(result.frame)} cases, {result.computed} computed now, "
           f"{result.failed} failed", file=sys.stderr)  # fmt: skip
+    print_damaged("sweep", result.damaged)
     for path in result.files:
         print(path)
     return EXIT_CASES_FAILED if result.failed else EXIT_OK
@@ -85,6 +86,13 @@ def _check(args: argparse.Namespace, cases: int) -> None:
     if args.scheduler is not None and (error := scheduler_address_error(args.scheduler)):
         raise SweepError("--scheduler", args.scheduler, error)
     cluster_timeout()  # ValueError where RAIL_ABS_CLUSTER_TIMEOUT is not a number of seconds
+
+
+def print_damaged(prog: str, damaged: Sequence[Path]) -> None:
+    """The stored case files that were no valid record (and were computed again), named."""
+    if damaged:
+        print(f"{prog}: {len(damaged)} stored case file(s) were not valid records and were "
+              f"computed again, such as {damaged[0]}", file=sys.stderr)  # fmt: skip
 
 
 class ProgressBar:

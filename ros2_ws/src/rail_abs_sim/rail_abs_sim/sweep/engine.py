@@ -11,6 +11,7 @@ rows come back to the client, which stores them (DIR/cases/<key>.json) as they a
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import itertools
 import json
@@ -36,6 +37,7 @@ WATCH_PERIOD = 5.0  # wall time between looks at the scheduler while the runs go
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # Dask's transports between processes
 
 
+@functools.cache
 def code_version() -> str:
     """A hash of every source file of rail_abs_sim and rail_abs_controller as installed: a
     finished case is reused only by the same code."""
@@ -130,8 +132,13 @@ GRAPH = Job(run_case_graph, "graph")
 
 def case_keys(spec: SweepSpec, job: Job = IN_PROCESS) -> list[str]:
     """Every case's key, in case order, for this job."""
-    code = code_version() + (f"-{job.tag}" if job.tag else "")
+    code = job_code(job)
     return [case_key(case, code) for case in spec.cases]
+
+
+def job_code(job: Job) -> str:
+    """The code version of this job's rows: code_version(), and the job's tag."""
+    return code_version() + (f"-{job.tag}" if job.tag else "")
 
 
 def _plain(value: Any) -> float:
@@ -140,29 +147,59 @@ def _plain(value: Any) -> float:
 
 class CaseStore:
     """DIR/cases/<key>.json: what one finished case's job computed (its metrics and outcome;
-    row_of adds where the case sits), each under its key."""
+    row_of adds where the case sits), each under its key, with the key, the code version and
+    the job's tag it was computed by. A file that is not such a record (cut short, edited,
+    of other code) is not a result: load gives None, so that the case is computed again, and
+    damaged names it."""
 
     def __init__(self, out: Path | None) -> None:
         self.folder = None if out is None else out / "cases"
+        self.damaged: set[Path] = set()
         if self.folder is not None:
             self.folder.mkdir(parents=True, exist_ok=True)
 
-    def load(self, key: str) -> dict[str, Any] | None:
+    def load(self, key: str, job: Job = IN_PROCESS) -> dict[str, Any] | None:
         if self.folder is None:
             return None
         path = self.folder / f"{key}.json"
         try:
-            return json.loads(path.read_text())
+            record = json.loads(path.read_text())
+        except FileNotFoundError:
+            return None
         except (OSError, ValueError):
-            return None  # missing, or cut short by a kill: computed again
+            record = None
+        computed = _checked(record, key, job)
+        if computed is None:
+            self.damaged.add(path)
+        return computed
 
-    def save(self, key: str, computed: Mapping[str, Any]) -> None:
+    def save(self, key: str, computed: Mapping[str, Any], job: Job = IN_PROCESS) -> None:
         if self.folder is None:
             return
         path = self.folder / f"{key}.json"
+        record = {"key": key, "code": code_version(), "tag": job.tag, "row": dict(computed)}
         partial = path.with_suffix(".json.part")
-        partial.write_text(json.dumps(computed, default=repr))
+        partial.write_text(json.dumps(record, default=repr))
         partial.replace(path)  # whole or absent
+
+
+def _checked(record: Any, key: str, job: Job) -> dict[str, Any] | None:
+    """The row of a stored record, where the record is one for this key and job and its row
+    has the row's schema: the outcome's fields, and numbers or text for the rest."""
+    envelope = {"key": key, "code": code_version(), "tag": job.tag}
+    if not isinstance(record, dict) or any(record.get(k) != v for k, v in envelope.items()):
+        return None
+    row = record.get("row")
+    texts = ("end_reason", "error")
+    if not isinstance(row, dict) or not all(isinstance(row.get(k), str) for k in texts):
+        return None
+    wall = row.get("wall_time")
+    if isinstance(wall, bool) or not isinstance(wall, int | float):
+        return None
+    fields = (v for k, v in row.items() if k not in OUTCOME)
+    if not all(isinstance(v, int | float | str) and not isinstance(v, bool) for v in fields):
+        return None
+    return row
 
 
 def row_of(case: Case, key: str, computed: Mapping[str, Any]) -> dict[str, Any]:
@@ -178,7 +215,7 @@ Progress = Callable[[int, int], None]  # (done, failed) after each finished case
 def stored_rows(spec: SweepSpec, store: CaseStore, job: Job = IN_PROCESS) -> list[dict[str, Any]]:
     """The row of every case whose result the store holds, in case order."""
     pairs = zip(spec.cases, case_keys(spec, job), strict=True)
-    return [row_of(case, key, s) for case, key in pairs if (s := store.load(key)) is not None]
+    return [row_of(case, key, s) for case, key in pairs if (s := store.load(key, job)) is not None]
 
 
 @dataclass(frozen=True)
@@ -229,7 +266,7 @@ def execute_parts(
     pending: dict[str, tuple[int, str, list[Case]]] = {}  # run: its part, key and cases
     for n, part in enumerate(parts):
         for case, key in zip(part.spec.cases, case_keys(part.spec, part.job), strict=True):
-            stored = part.store.load(key)
+            stored = part.store.load(key, part.job)
             if stored is not None:
                 rows[n][case.index] = row_of(case, key, stored)
             else:
@@ -239,7 +276,7 @@ def execute_parts(
     def finished(run: str, computed: Mapping[str, Any]) -> None:
         nonlocal failed
         n, key, cases = pending[run]
-        parts[n].store.save(key, computed)
+        parts[n].store.save(key, computed, parts[n].job)
         for case in cases:
             rows[n][case.index] = row_of(case, key, computed)
             failed += bool(computed.get("error"))

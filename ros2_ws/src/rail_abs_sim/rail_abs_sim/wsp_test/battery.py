@@ -99,6 +99,7 @@ class Scorecard:
     graph: bool
     cases: tuple[CaseScore, ...]
     computed: int  # runs computed now (the rest were stored)
+    damaged: tuple[Path, ...] = ()  # stored runs that were no valid record: computed again
 
     @property
     def passed(self) -> int:
@@ -206,7 +207,8 @@ def run_battery(
         )
         for case in programme.cases
     )
-    return Scorecard(programme, controller, graph, scores, computed)
+    damaged = tuple(sorted(stores[0].damaged | stores[1].damaged))
+    return Scorecard(programme, controller, graph, scores, computed, damaged)
 
 
 def graph_job(node: tuple[str, ...] = ()) -> Job:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from rail_abs_sim.runner import node_command, param_pair
 from rail_abs_sim.sweep import ClusterLostError
-from rail_abs_sim.sweep.cli import ProgressBar
+from rail_abs_sim.sweep.cli import ProgressBar, print_damaged
 from rail_abs_sim.sweep.engine import (
     CLUSTER_TIMEOUT_ENV,
     cluster_timeout,
@@ -124,6 +124,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"cases passed, {errors} runs raised, {card.computed} runs computed now",
         file=sys.stderr,
     )
+    print_damaged("wsp_test", card.damaged)
     for path in files:
         print(path)
     if errors:
