@@ -1,14 +1,19 @@
 """Sweeps and batteries refuse what they cannot run, before anything starts: a malformed
-scheduler address; the store they resume from is checked, case file by case file."""
+scheduler address, more cases than the bound, unbounded generators, YAML aliases that expand
+without end, an integer key; the store they resume from is checked, case file by case file."""
 
 from __future__ import annotations
 
+import itertools
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
+from rail_abs_sim.sweep import SweepError, load_sweep
 from rail_abs_sim.sweep import cli as sweep_cli
+from rail_abs_sim.sweep.spec import MAX_CASES, Grid, _design
 from rail_abs_sim.wsp_test import cli as wsp_cli
 
 from .conftest import SMALL, write_sweep
@@ -68,3 +73,80 @@ def test_a_damaged_store_is_recomputed_and_counted(tmp_path, capsys):
     for path in files:
         record = json.loads(path.read_text())
         assert record["key"] == path.stem and set(record) == {"key", "code", "tag", "row"}
+
+
+def test_a_ten_million_case_sweep_is_refused_before_a_case_is_built(tmp_path, capsys):
+    doc = {**SMALL, "factors": {"initial.speed": {"from": 5.0, "to": 30.0, "count": 5000},
+                                "sensors.seed": list(range(1000))}}  # fmt: skip
+    spec = write_sweep(tmp_path, doc)  # x 2 controllers: 10^7 cases
+    assert sweep_cli.main([str(spec), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "sweep field <cases> = 10000000 is invalid: allowed at most 10000 cases" in err
+    assert "5000000 combinations x 2 controllers x 1 seeds" in err
+
+
+def test_a_ten_thousand_case_sweep_is_checked_whole_and_max_cases_bounds_it(tmp_path, capsys):
+    doc = {**SMALL, "factors": {"initial.speed": {"from": 5.0, "to": 30.0, "count": 50},
+                                "sensors.seed": list(range(100))}}  # fmt: skip
+    spec = write_sweep(tmp_path, doc)
+    cases = load_sweep(spec).cases
+    assert len(cases) == 10_000 and cases[-1].factors == {"initial.speed": 30.0, "sensors.seed": 99}
+    assert cases[-1].document["initial"]["speed"] == 30.0
+    assert sweep_cli.main([str(spec), "--out", str(tmp_path / "o"), "--max-cases", "9999"]) == 2
+    assert "<cases> = 10000 is invalid: allowed at most 9999 cases" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("factor", "field"),
+    [
+        ({"from": 5.0, "to": 30.0, "count": 1_000_000_000_000}, "initial.speed.count"),
+        ({"from": 5.0, "to": 30.0, "step": 1e-300}, "initial.speed.step"),
+    ],
+)
+def test_a_numeric_generator_is_bounded(tmp_path, factor, field):
+    spec = write_sweep(tmp_path, {**SMALL, "factors": {"initial.speed": factor}})
+    with pytest.raises(SweepError, match=f"sweep field factors.{field} = .* (to|most) 10000 "):
+        load_sweep(spec)
+
+
+def test_a_random_design_on_a_huge_grid_draws_without_building_it():
+    values = tuple(tuple(range(30)) for _ in range(7))  # 30^7 = 2.2e10 combinations
+    grid = _design({"random": 5, "seed": 1}, values, MAX_CASES)
+    assert len(grid) == 5 and all(len(c) == 7 for c in grid)
+    small = ((1, 2, 3), ("a", "b"), (0.5, 0.25, 0.125, 0.0))
+    assert list(Grid(small)) == list(itertools.product(*small))
+    drawn = _design({"random": 7, "seed": 3}, small, MAX_CASES)
+    chosen = np.random.default_rng(3).choice(24, size=7, replace=False)
+    assert list(drawn) == [list(itertools.product(*small))[i] for i in sorted(chosen.tolist())]
+
+
+def test_an_integer_top_level_key_is_named(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: s\n1: x\nbase: paper.yaml\n")
+    assert sweep_cli.main([str(bad), "--out", str(tmp_path / "o")]) == 2
+    programme = tmp_path / "programme.yaml"
+    programme.write_text("name: p\n1: x\nbase: coach_emergency_160.yaml\ncases: []\n")
+    args = ["--controller", "none", "--programme", str(programme), "--out", str(tmp_path / "w")]
+    assert wsp_cli.main(args) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("sweep: sweep field 1 = 'x' is invalid: allowed one of ['name'")
+    assert err[1].startswith("wsp_test: programme field 1 = 'x' is invalid: allowed one of")
+
+
+LAUGHS = "a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + "".join(
+    f"{b}: &{b} [{', '.join([f'*{a}'] * 9)}]\n" for a, b in zip("abcdefgh", "bcdefghi")
+)  # 9^9 = 387 million values in 600 bytes
+
+
+@pytest.mark.parametrize("where", ["seeds", "programme"])
+def test_a_billion_laughs_is_refused_as_it_is_read(tmp_path, capsys, where):
+    path = tmp_path / "bomb.yaml"
+    if where == "seeds":
+        path.write_text(LAUGHS + "name: s\nbase: paper.yaml\nseeds: *i\n")
+        assert sweep_cli.main([str(path), "--out", str(tmp_path / "o")]) == 2
+    else:
+        path.write_text(LAUGHS + "name: p\nbase: coach_emergency_160.yaml\ncases: *i\n")
+        args = ["--controller", "none", "--programme", str(path), "--out", str(tmp_path / "w")]
+        assert wsp_cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert "at most 1000000 values with its aliases expanded" in err and len(err) < 1000

@@ -18,9 +18,11 @@ from pathlib import Path, PurePath
 from typing import Any
 
 import numpy as np
-import yaml
 from mcap.opcode import Opcode
 from mcap.records import Channel, Schema
+
+from rail_abs_sim.model.errors import ModelError
+from rail_abs_sim.model.scenario_yaml import parse, read_text
 
 from .errors import BagReadError, BagTopicError
 from .mcapscan import HEAD, MESSAGE_HEAD, McapScan
@@ -81,10 +83,12 @@ def _metadata(bag: Path) -> Mapping[str, Any]:
             problem = f"metadata.yaml is missing (was the recording cut off? run: reindex {bag})"
             raise BagReadError(bag, problem)
         raise BagReadError(bag, "not a rosbag2 folder: no metadata.yaml and no .mcap file")
-    try:
-        document = yaml.safe_load(path.read_text("utf-8"))
+    try:  # the scenario files' loader: aliases bounded, as in every YAML file the tools read
+        document = parse(read_text(path), str(path))
         info = document["rosbag2_bagfile_information"]
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError) as err:
+    except ModelError as err:
+        raise BagReadError(bag, f"metadata.yaml is unreadable ({err})") from None
+    except (KeyError, TypeError) as err:
         raise BagReadError(bag, f"metadata.yaml is unreadable ({type(err).__name__})") from None
     if not isinstance(info, Mapping):
         raise BagReadError(bag, "metadata.yaml has no rosbag2_bagfile_information mapping")

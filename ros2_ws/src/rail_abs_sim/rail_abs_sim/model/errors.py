@@ -17,6 +17,11 @@ def bounded_repr(value: object) -> str:
     return _REPR.repr(value)
 
 
+def shortened(text: str, limit: int = 400) -> str:
+    """text, cut to its first `limit` characters and '...' where longer."""
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 class ModelError(Exception):
     """Base class of every error the model library raises."""
 

@@ -15,6 +15,7 @@ Presets:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -22,10 +23,9 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from rail_abs_sim.model.errors import ParameterError
+from rail_abs_sim.model.errors import ParameterError, ScenarioError
 from rail_abs_sim.model.hertz import ContactEllipse, contact_ellipse, kalker_coefficients
+from rail_abs_sim.model.scenario_yaml import parse, read_text
 
 SATURATION_LAWS = ("polach", "she", "linear")
 VALVE_TYPES = ("pressure", "dump_hold")
@@ -379,12 +379,27 @@ PRESETS: Mapping[str, Mapping[str, Any]] = {"paper": {}, "lrv": _LRV, "coach": _
 
 
 def preset(name: str, overrides: Mapping[str, Any] | None = None) -> VehicleParams:
-    """The named preset with `overrides` applied; unknown names and fields raise ParameterError."""
+    """The named preset with `overrides` applied; unknown names and fields raise ParameterError.
+    The same preset and overrides give the same (frozen) parameters, built once: a sweep's
+    checks build each case's scenario."""
+    items = tuple((overrides or {}).items())
+    try:  # keyed by each value's type too: 1, 1.0 and True are equal as keys
+        return _preset(name, tuple((k, type(v), v) for k, v in items))
+    except TypeError:  # an unhashable override value: built here, and refused by its check
+        return _build_preset(name, items)
+
+
+@functools.lru_cache(maxsize=256)
+def _preset(name: str, typed: tuple[tuple[str, type, Any], ...]) -> VehicleParams:
+    return _build_preset(name, tuple((k, v) for k, _, v in typed))
+
+
+def _build_preset(name: str, items: tuple[tuple[str, Any], ...]) -> VehicleParams:
     if name not in PRESETS:
         raise ParameterError("preset", name, f"one of {sorted(PRESETS)}")
     values = dict(PRESETS[name])
     known = {spec.name for spec in fields(VehicleParams)}
-    for key, value in (overrides or {}).items():
+    for key, value in items:
         if key not in known:
             raise ParameterError(key, value, f"a field of VehicleParams: {sorted(known)}")
         values[key] = value
@@ -393,8 +408,10 @@ def preset(name: str, overrides: Mapping[str, Any] | None = None) -> VehiclePara
 
 def load_params(path: str | Path) -> VehicleParams:
     """Parameters from a YAML file ``{preset: name, overrides: {...}}``."""
-    with Path(path).open(encoding="utf-8") as stream:
-        data = yaml.safe_load(stream) or {}
+    try:
+        data = parse(read_text(Path(path)), str(path)) or {}
+    except ScenarioError as err:
+        raise ParameterError("file", str(path), str(err)) from None
     if not isinstance(data, Mapping):
         raise ParameterError("file", str(path), "a YAML mapping with preset and overrides")
     return preset(str(data.get("preset", "paper")), data.get("overrides") or {})

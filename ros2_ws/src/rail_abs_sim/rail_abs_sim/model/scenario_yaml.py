@@ -28,8 +28,30 @@ EXPONENT_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*
 FLOAT_FIRST_CHARACTERS = list("-+.0123456789")
 
 
+MAX_ALIASES = 1000  # aliases (*name) in one document
+MAX_EXPANDED_NODES = 1_000_000  # nodes of a document with every alias expanded: more than a
+# MAX_SCENARIO_BYTES file holds without aliases, and far less than a "billion laughs" gives
+
+
 class ScenarioLoader(yaml.SafeLoader):
-    """SafeLoader refusing duplicate keys and reading 3.0e5 as a float (see the module text)."""
+    """SafeLoader refusing duplicate keys and reading 3.0e5 as a float (see the module text),
+    and aliases beyond MAX_ALIASES or expanding past MAX_EXPANDED_NODES nodes (nested aliases
+    of aliases: a few hundred bytes that expand to billions of values)."""
+
+    def get_single_node(self) -> yaml.Node | None:
+        node = super().get_single_node()
+        if node is not None:
+            self._check_aliases(node)
+        return node
+
+    def _check_aliases(self, root: yaml.Node) -> None:
+        aliases = _alias_count(root)
+        if aliases > MAX_ALIASES:
+            allowed = f"at most {MAX_ALIASES} aliases (*name) in a document; it has {aliases}"
+            raise ScenarioError(FILE, self.name, allowed)
+        if _expanded_size(root, {}) > MAX_EXPANDED_NODES:
+            allowed = f"a document of at most {MAX_EXPANDED_NODES} values with its aliases expanded"
+            raise ScenarioError(FILE, self.name, allowed)
 
     def construct_mapping(self, node: yaml.Node, deep: bool = False) -> dict[Any, Any]:
         if isinstance(node, yaml.MappingNode):
@@ -55,6 +77,39 @@ class ScenarioLoader(yaml.SafeLoader):
                     f"{first_line[key]} and again at line {line}",
                 )
             first_line[key] = line
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.MappingNode):
+        return [part for pair in node.value for part in pair]
+    return list(node.value) if isinstance(node, yaml.SequenceNode) else []
+
+
+def _alias_count(root: yaml.Node) -> int:
+    """Edges to a node reached before (an alias), each node's children walked once."""
+    seen: set[int] = set()
+    stack, aliases = [root], 0
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            aliases += 1
+            continue
+        seen.add(id(node))
+        stack.extend(_children(node))
+    return aliases
+
+
+def _expanded_size(node: yaml.Node, sizes: dict[int, int]) -> int:
+    """The nodes under node, itself included, with each alias counted as what it stands for;
+    capped past MAX_EXPANDED_NODES."""
+    if (known := sizes.get(id(node))) is not None:
+        return known
+    sizes[id(node)] = MAX_EXPANDED_NODES + 1  # a cycle (a recursive alias): too large
+    total = 1
+    for child in _children(node):
+        total = min(total + _expanded_size(child, sizes), MAX_EXPANDED_NODES + 1)
+    sizes[id(node)] = total
+    return total
 
 
 class ScenarioDumper(yaml.SafeDumper):

@@ -1,7 +1,7 @@
 """`sweep SPEC.yaml --out DIR`: a sweep from the command line (a thin shell over sweep.run_spec).
 
     sweep SPEC.yaml --out DIR [--scheduler tcp://HOST:PORT] [--workers N] [--serial] [--graph]
-          [--metric NAME] [--print-case N] [--quiet]
+          [--metric NAME] [--print-case N] [--max-cases N] [--quiet]
 
 Exit status: 0 every case ran; 5 the sweep finished but some cases failed (each a row with its
 error, listed in summary.md); 4 the cluster did not run some cases (a scheduler gone, workers
@@ -21,6 +21,7 @@ import yaml
 
 from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
 from rail_abs_sim.sweep.engine import cluster_timeout, scheduler_address_error
+from rail_abs_sim.sweep.spec import MAX_CASES
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 4, 5, 130
 
@@ -38,6 +39,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     )  # fmt: skip
     parser.add_argument("--metric", default="stopping_distance", help="heat map and worst cases")
     parser.add_argument("--print-case", type=int, metavar="N", help="print case N's scenario")
+    parser.add_argument(
+        "--max-cases", type=int, default=MAX_CASES, metavar="N",
+        help=f"refuse a sweep of more cases (default {MAX_CASES})",
+    )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser.parse_args(argv)
 
@@ -45,7 +50,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     try:
-        spec = load_sweep(args.spec)
+        if args.max_cases < 1:
+            raise SweepError("--max-cases", args.max_cases, "an integer >= 1")
+        spec = load_sweep(args.spec, args.max_cases)
         _check(args, len(spec.cases))
     except (SweepError, ValueError) as err:
         print(f"sweep: {err}", file=sys.stderr)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,7 @@ from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import check_truth_access
 from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import check_plugin
-from rail_abs_sim.model.errors import ModelError
+from rail_abs_sim.model.errors import ModelError, bounded_repr, shortened
 from rail_abs_sim.model.scenario import (
     Scenario,
     scenario_dir,
@@ -49,7 +49,9 @@ class SweepError(ValueError):
 
     def __init__(self, field: str, value: object, allowed: str) -> None:
         self.field, self.value, self.allowed = field, value, allowed
-        super().__init__(f"sweep field {field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(
+            f"sweep field {field} = {bounded_repr(value)} is invalid: allowed {shortened(allowed)}"
+        )
 
 
 @dataclass(frozen=True)
@@ -78,33 +80,35 @@ class SweepSpec:
 
 
 TOP_KEYS = ("name", "description", "base", "factors", "design", "controllers", "seeds")
+MAX_CASES = 10_000  # the most cases a sweep file may give, unless raised (sweep --max-cases)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file; SweepError names the bad field."""
+def load_sweep(path: str | Path, max_cases: int = MAX_CASES) -> SweepSpec:
+    """Read and validate a sweep file of at most max_cases cases; SweepError names the bad
+    field."""
     path = Path(path)
     try:
         data = parse(read_text(path), str(path))
     except ModelError as err:
         raise SweepError("<file>", str(path), str(err)) from None
-    return sweep_from_mapping(data, path)
+    return sweep_from_mapping(data, path, max_cases)
 
 
-def sweep_from_mapping(data: object, path: Path) -> SweepSpec:
+def sweep_from_mapping(data: object, path: Path, max_cases: int = MAX_CASES) -> SweepSpec:
     if not isinstance(data, Mapping):
         raise SweepError("<document>", data, "a mapping of " + ", ".join(TOP_KEYS))
-    unknown = sorted(set(map(str, data)) - set(TOP_KEYS))
+    unknown = sorted((k for k in data if k not in TOP_KEYS), key=str)
     if unknown:
-        raise SweepError(unknown[0], data[unknown[0]], f"one of {list(TOP_KEYS)}")
+        raise SweepError(str(unknown[0]), data[unknown[0]], f"one of {list(TOP_KEYS)}")
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise SweepError("name", name, "a non-empty string")
     base = find_base(data.get("base"), path)
-    factors = _factors(data.get("factors"))
+    factors = _factors(data.get("factors"), max_cases)
     controllers = _controllers(data.get("controllers"), base)
     seeds = _seeds(data.get("seeds"))
-    grid = list(itertools.product(*factors.values())) if factors else [()]
-    grid = _design(data.get("design", "full"), grid)
+    grid = _design(data.get("design", "full"), tuple(factors.values()), max_cases)
+    _check_count(len(controllers) * len(seeds) * len(grid), max_cases, grid, controllers, seeds)
     combos = itertools.product(controllers, seeds, grid)
     cases = tuple(
         _case(i, base, dict(zip(factors, values, strict=True)), controller, seed)
@@ -141,7 +145,7 @@ def shipped_dirs() -> list[Path]:
     return [f for f in folders if f.is_dir()]
 
 
-def _factors(value: object) -> dict[str, tuple[Any, ...]]:
+def _factors(value: object, max_cases: int) -> dict[str, tuple[Any, ...]]:
     if value is None:
         return {}
     if not isinstance(value, Mapping):
@@ -153,14 +157,14 @@ def _factors(value: object) -> dict[str, tuple[Any, ...]]:
             raise SweepError("factors", key, "a dotted path such as initial.speed")
         if key in CONTROLLERS_AXIS:  # it would run another plugin than the row's label names
             raise SweepError(here, raw, "no factor: list the plugins under controllers: [...]")
-        values = _values(raw, here)
+        values = _values(raw, here, max_cases)
         if not values:
             raise SweepError(here, raw, "at least one value")
         factors[key] = values
     return factors
 
 
-def _values(raw: object, here: str) -> tuple[Any, ...]:
+def _values(raw: object, here: str, max_cases: int) -> tuple[Any, ...]:
     if isinstance(raw, list):
         return tuple(raw)
     if not isinstance(raw, Mapping) or set(raw) - {"from", "to", "count", "step"}:
@@ -170,13 +174,18 @@ def _values(raw: object, here: str) -> tuple[Any, ...]:
         raise SweepError(here, raw, "exactly one of count or step")
     if "count" in raw:
         count = raw["count"]
-        if not isinstance(count, int) or isinstance(count, bool) or count < 1:
-            raise SweepError(f"{here}.count", count, "an integer >= 1")
+        if not isinstance(count, int) or isinstance(count, bool) or not 1 <= count <= max_cases:
+            allowed = f"an integer from 1 to {max_cases} (--max-cases)"
+            raise SweepError(f"{here}.count", count, allowed)
         return tuple(float(v) for v in np.linspace(start, stop, count))
     step = _finite(raw, "step", here)
     if step <= 0.0 or stop < start:
         raise SweepError(f"{here}.step", step, "> 0, with to >= from")
-    count = math.floor((stop - start) / step + 1e-9) + 1
+    steps = (stop - start) / step
+    if steps >= max_cases:
+        allowed = f"a step giving at most {max_cases} values (--max-cases); it gives {steps:.3g}"
+        raise SweepError(f"{here}.step", step, allowed)
+    count = math.floor(steps + 1e-9) + 1
     return tuple(start + i * step for i in range(count))
 
 
@@ -221,18 +230,55 @@ def _seeds(value: object) -> list[int | None]:
     return seeds
 
 
-def _design(value: object, grid: list[tuple[Any, ...]]) -> list[tuple[Any, ...]]:
+class Grid(Sequence[tuple[Any, ...]]):
+    """The factors' combinations in itertools.product's order (the last factor fastest), or the
+    chosen ones of them, each made when asked for: a grid is never held whole."""
+
+    def __init__(self, values: tuple[tuple[Any, ...], ...], chosen: Sequence[int] | None = None):
+        self.values, self.size = values, math.prod(len(v) for v in values)
+        self.chosen = chosen
+
+    def __len__(self) -> int:
+        return self.size if self.chosen is None else len(self.chosen)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"combination {i} of {len(self)}")
+        i %= len(self)
+        index = i if self.chosen is None else self.chosen[i]
+        combination = []
+        for values in reversed(self.values):
+            index, at = divmod(index, len(values))
+            combination.append(values[at])
+        return tuple(reversed(combination))
+
+
+def _design(value: object, values: tuple[tuple[Any, ...], ...], max_cases: int) -> Grid:
+    grid = Grid(values)
     if value == "full":
         return grid
     if not isinstance(value, Mapping) or set(value) - {"random", "seed"} or "random" not in value:
         raise SweepError("design", value, "full, or {random: N, seed: S}")
     n, seed = value["random"], value.get("seed", 0)
-    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= len(grid):
-        raise SweepError("design.random", n, f"an integer in [1, {len(grid)}] (the grid's size)")
+    if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= min(len(grid), max_cases):
+        allowed = f"an integer in [1, {min(len(grid), max_cases)}] (the grid has {len(grid)})"
+        raise SweepError("design.random", n, allowed)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise SweepError("design.seed", seed, "an integer >= 0")
     chosen = np.random.default_rng(seed).choice(len(grid), size=n, replace=False)
-    return [grid[i] for i in sorted(chosen.tolist())]
+    return Grid(values, sorted(chosen.tolist()))
+
+
+def _check_count(
+    count: int, max_cases: int, grid: Grid, controllers: Sequence[Any], seeds: Sequence[Any]
+) -> None:
+    """Refuse more than max_cases cases, before any is built."""
+    if count > max_cases:
+        how = f"{len(grid)} combinations x {len(controllers)} controllers x {len(seeds)} seeds"
+        allowed = f"at most {max_cases} cases (sweep --max-cases N raises it); {how}"
+        raise SweepError("<cases>", count, allowed)
 
 
 def _case(
@@ -242,7 +288,7 @@ def _case(
     controller: Mapping[str, Any],
     seed: int | None,
 ) -> Case:
-    document = copy.deepcopy(dict(base))
+    document = copied_along(base, factors)
     document["controller"] = (
         None if controller["name"] == "none" else copy.deepcopy(dict(controller))
     )
@@ -251,7 +297,7 @@ def _case(
     if seed is not None:
         document.setdefault("sensors", {})
         document["sensors"] = {**(document["sensors"] or {}), "seed": seed}
-    where = ", ".join(f"{k} = {v!r}" for k, v in factors.items()) or "the base"
+    where = ", ".join(f"{k} = {bounded_repr(v)}" for k, v in factors.items()) or "the base"
     try:
         scenario = scenario_from_mapping(document)
     except ModelError as err:
@@ -261,6 +307,26 @@ def _case(
         ) from None
     _check_controller(scenario, controller["name"], factors)
     return Case(index, factors, controller["name"], seed, scenario_document(scenario))
+
+
+def copied_along(base: Mapping[str, Any], paths: Iterable[str]) -> dict[str, Any]:
+    """base, with the mappings and lists on each dotted path copied (the rest shared), so that
+    set_path along them leaves base as it was: a whole deep copy per case cost a sweep's check
+    most of its time."""
+    document = dict(base)
+    for path in paths:
+        here: Any = document
+        for part in path.split(".")[:-1]:
+            key: Any = int(part) if isinstance(here, list) and part.isdigit() else part
+            try:
+                child = here[key]
+            except (KeyError, IndexError, TypeError):
+                break
+            if not isinstance(child, dict | list):
+                break
+            here[key] = child = copy.copy(child)
+            here = child
+    return document
 
 
 def set_path(document: dict[str, Any], path: str, value: Any, where: str = "factors") -> None:

@@ -35,7 +35,7 @@ from typing import Any
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import check_plugin
-from rail_abs_sim.model.errors import ModelError
+from rail_abs_sim.model.errors import ModelError, bounded_repr, shortened
 from rail_abs_sim.model.scenario import scenario_document, scenario_from_mapping
 from rail_abs_sim.model.scenario_yaml import parse, read_text
 from rail_abs_sim.sweep.spec import SweepError, find_base, set_path
@@ -70,7 +70,10 @@ class ProgrammeError(ValueError):
 
     def __init__(self, field: str, value: object, allowed: str) -> None:
         self.field, self.value, self.allowed = field, value, allowed
-        super().__init__(f"programme field {field} = {value!r} is invalid: allowed {allowed}")
+        super().__init__(
+            f"programme field {field} = {bounded_repr(value)} is invalid: allowed "
+            f"{shortened(allowed)}"
+        )
 
 
 @dataclass(frozen=True)
@@ -266,6 +269,6 @@ def _mapping(value: object, where: str, allowed: str) -> Mapping[str, Any]:
 
 
 def _only(mapping: Mapping[str, Any], keys: tuple[str, ...], prefix: str) -> None:
-    unknown = sorted(set(map(str, mapping)) - set(keys))
+    unknown = sorted((k for k in mapping if k not in keys), key=str)  # 1: x is an int key
     if unknown:
         raise ProgrammeError(f"{prefix}{unknown[0]}", mapping[unknown[0]], f"one of {list(keys)}")
