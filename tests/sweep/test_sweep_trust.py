@@ -6,6 +6,10 @@ from __future__ import annotations
 
 import itertools
 import json
+import shlex
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -150,3 +154,56 @@ def test_a_billion_laughs_is_refused_as_it_is_read(tmp_path, capsys, where):
         assert wsp_cli.main(args) == 2
     err = capsys.readouterr().err
     assert "at most 1000000 values with its aliases expanded" in err and len(err) < 1000
+
+
+def test_an_output_folder_that_cannot_be_used_is_bad_input(tmp_path, capsys):
+    spec = write_sweep(tmp_path, SMALL)
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    for out, reason in ((a_file, "a folder (it is a file)"), (Path("/proc/rail-abs"), "written")):
+        assert sweep_cli.main([str(spec), "--out", str(out)]) == 2
+        assert wsp_cli.main(["--controller", "none", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.splitlines()
+        assert all(f"--out = '{out}' is invalid" in line and reason in line for line in err)
+
+
+def in_small_filesystem(folder: Path, size: str, script: str) -> subprocess.CompletedProcess:
+    """script run by sh with a tmpfs of `size` mounted at folder, in a mount namespace of its
+    own (unshare: no root needed); skipped where the system allows no such namespace."""
+    folder.mkdir()
+    mount = f"mount -t tmpfs -o size={size} tmpfs {folder} && {script}"
+    argv = ["unshare", "--mount", "--map-root-user", "sh", "-c", mount]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=600, check=False)
+    if "unshare failed" in done.stderr or "mount:" in done.stderr:
+        pytest.skip(f"no mount namespace here: {done.stderr.strip()}")
+    return done
+
+
+def test_a_read_only_output_folder_is_bad_input(tmp_path):
+    spec = write_sweep(tmp_path, SMALL)
+    mnt = tmp_path / "mnt"
+    done = in_small_filesystem(
+        mnt, "64k,ro", f"{shlex.join(sweep_command(str(spec), '--out', str(mnt / 'out')))}"
+    )
+    assert done.returncode == 2, done.stderr
+    assert "(Read-only file system)" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_full_disk_ends_the_sweep_naming_the_path_and_leaves_no_truncated_table(tmp_path):
+    """A 40 kB filesystem fills while the table is written: exit 3 and one sentence naming the
+    file; the finished cases are whole files, and no results.parquet, whole or cut, is left."""
+    spec = write_sweep(tmp_path, SMALL)
+    mnt = tmp_path / "mnt"
+    sweep = shlex.join(sweep_command(str(spec), "--out", str(mnt / "out"), "--serial", "--quiet"))
+    look = f"cd {mnt / 'out'} && ls -a . cases && for f in cases/*; do cat $f; echo; done"
+    done = in_small_filesystem(mnt, "40k", f"{sweep}; echo rc=$?; {look}")
+    assert "rc=3" in done.stdout, done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert line.startswith("sweep: cannot write ") and "No space left on device" in line
+    assert "results.parquet" not in done.stdout and ".part" not in done.stdout
+    records = [json.loads(x) for x in done.stdout.split("\n") if x.startswith('{"key"')]
+    assert records and all(r["row"]["error"] == "" for r in records)
+
+
+def sweep_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "rail_abs_sim.sweep.cli", *args]

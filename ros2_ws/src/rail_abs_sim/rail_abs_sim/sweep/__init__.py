@@ -23,6 +23,7 @@ from rail_abs_sim.sweep.engine import (
     stored_rows,
 )
 from rail_abs_sim.sweep.engine import Progress as Progress
+from rail_abs_sim.sweep.output import write_whole
 from rail_abs_sim.sweep.report import heat_map, summary, table, write_tables
 from rail_abs_sim.sweep.spec import Case, SweepError, SweepSpec, load_sweep
 
@@ -98,7 +99,8 @@ def _write(
     if frame.empty:
         return []
     files = write_tables(frame, out)
-    (out / "summary.md").write_text(summary(spec, frame, computed, metric))
+    text = summary(spec, frame, computed, metric)
+    write_whole(out / "summary.md", lambda path: path.write_text(text))
     files.append(out / "summary.md")
     image = heat_map(spec, frame, metric, out)
     return files + ([image] if image is not None else [])

@@ -6,8 +6,9 @@
 Exit status: 0 every case ran; 5 the sweep finished but some cases failed (each a row with its
 error, listed in summary.md); 4 the cluster did not run some cases (a scheduler gone, workers
 killed past Dask's retries): none of them is stored, every finished case is kept, and a rerun
-computes the rest; 2 bad input, nothing ran; 130 interrupted (SIGINT or SIGTERM): every
-finished case is kept, and a rerun computes only the rest.
+computes the rest; 3 a results file could not be written (a full disk: the path named), every
+finished case is kept; 2 bad input (the results folder included), nothing ran; 130 interrupted
+(SIGINT or SIGTERM): every finished case is kept, and a rerun computes only the rest.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ import yaml
 
 from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
 from rail_abs_sim.sweep.engine import cluster_timeout, scheduler_address_error
+from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
 from rail_abs_sim.sweep.spec import MAX_CASES
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 0, 2, 4, 5, 130
+EXIT_OK, EXIT_BAD_INPUT, EXIT_WRITE_FAILED, EXIT_CLUSTER_LOST = 0, 2, 3, 4
+EXIT_CASES_FAILED, EXIT_INTERRUPTED = 5, 130
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -72,6 +75,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ClusterLostError as lost:
         print(f"sweep: {lost}", file=sys.stderr)
         return EXIT_CLUSTER_LOST
+    except ResultsWriteError as err:
+        print(f"sweep: {err.strerror}; every finished case is kept", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     finally:
         if bar is not None:
             bar.close()
@@ -93,6 +99,8 @@ def _check(args: argparse.Namespace, cases: int) -> None:
     if args.scheduler is not None and (error := scheduler_address_error(args.scheduler)):
         raise SweepError("--scheduler", args.scheduler, error)
     cluster_timeout()  # ValueError where RAIL_ABS_CLUSTER_TIMEOUT is not a number of seconds
+    if args.print_case is None and (error := output_folder_error(args.out)):
+        raise SweepError("--out", str(args.out), error)
 
 
 def print_damaged(prog: str, damaged: Sequence[Path]) -> None:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rail_abs_sim.sweep.output import write_whole
 from rail_abs_sim.sweep.spec import Case, SweepSpec
 
 ROW_KEYS = ("case", "key", "controller", "seed")  # then the factors, the metrics, the outcome
@@ -178,9 +179,8 @@ class CaseStore:
             return
         path = self.folder / f"{key}.json"
         record = {"key": key, "code": code_version(), "tag": job.tag, "row": dict(computed)}
-        partial = path.with_suffix(".json.part")
-        partial.write_text(json.dumps(record, default=repr))
-        partial.replace(path)  # whole or absent
+        text = json.dumps(record, default=repr)
+        write_whole(path, lambda partial: partial.write_text(text))  # whole or absent
 
 
 def _checked(record: Any, key: str, job: Job) -> dict[str, Any] | None:

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rail_abs_sim.sweep.output import write_whole
 from rail_abs_sim.sweep.spec import SweepSpec
 
 WORST = 10  # worst cases listed in the summary
@@ -30,8 +31,8 @@ def table(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> pd.DataFrame:
 def write_tables(frame: pd.DataFrame, out: Path) -> list[Path]:
     """results.parquet (pyarrow), results.csv; the paths."""
     parquet, csv = out / "results.parquet", out / "results.csv"
-    frame.to_parquet(parquet, engine="pyarrow", index=False)
-    frame.to_csv(csv, index=False)
+    write_whole(parquet, lambda path: frame.to_parquet(path, engine="pyarrow", index=False))
+    write_whole(csv, lambda path: frame.to_csv(path, index=False))
     return [parquet, csv]
 
 
@@ -123,7 +124,8 @@ def heat_map(spec: SweepSpec, frame: pd.DataFrame, metric: str, out: Path) -> Pa
         figure.colorbar(image, ax=axes[0].tolist(), label=metric)
     figure.suptitle(f"{spec.name}: {metric} (mean; blank: not reached in the run, or failed)")
     path = out / f"heatmap_{metric}.png"
-    figure.savefig(path, dpi=110, bbox_inches="tight")
+    save = {"format": "png", "dpi": 110, "bbox_inches": "tight"}
+    write_whole(path, lambda partial: figure.savefig(partial, **save))
     plt.close(figure)
     return path
 

@@ -9,9 +9,10 @@ shell over wsp_test.run).
 
 Exit status: 0 every case passed; 6 the battery ran and some cases failed their criteria (the
 scorecard says which); 5 some runs raised (each case with its error); 4 the cluster did not run
-some runs (none of them is stored; every finished run is kept, a rerun computes the rest); 2
-bad input, nothing ran; 130 interrupted (every finished run is kept, a rerun computes only the
-rest).
+some runs (none of them is stored; every finished run is kept, a rerun computes the rest); 3 a
+results file could not be written (a full disk: the path named), every finished run is kept; 2
+bad input (the folders included), nothing ran; 130 interrupted (every finished run is kept, a
+rerun computes only the rest).
 """
 
 from __future__ import annotations
@@ -31,11 +32,12 @@ from rail_abs_sim.sweep.engine import (
     cluster_timeout,
     scheduler_address_error,
 )
+from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
 from rail_abs_sim.wsp_test import ControllerUnderTest, ProgrammeError, load_programme, run
 from rail_abs_sim.wsp_test.programme import default_programme
 from rail_abs_sim.wsp_test.scorecard import compare
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_CLUSTER_LOST = 0, 2, 4
+EXIT_OK, EXIT_BAD_INPUT, EXIT_WRITE_FAILED, EXIT_CLUSTER_LOST = 0, 2, 3, 4
 EXIT_RUNS_FAILED, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 5, 6, 130
 
 
@@ -110,6 +112,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ClusterLostError as lost:
         print(f"wsp_test: {lost}", file=sys.stderr)
         return EXIT_CLUSTER_LOST
+    except ResultsWriteError as err:
+        print(f"wsp_test: {err.strerror}; every finished run is kept", file=sys.stderr)
+        return EXIT_WRITE_FAILED
     finally:
         if bar is not None:
             bar.close()
@@ -156,8 +161,6 @@ def _check(args: argparse.Namespace) -> None:
         raise ProgrammeError("--out", None, "a scorecard folder")
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise ProgrammeError("--workers", args.workers, "1 to 256")
-    if args.references is not None and args.references.exists() and not args.references.is_dir():
-        raise ProgrammeError("--references", str(args.references), "a folder")
     if args.scheduler is not None and (error := scheduler_address_error(args.scheduler)):
         raise ProgrammeError("--scheduler", args.scheduler, error)
     try:
@@ -165,6 +168,9 @@ def _check(args: argparse.Namespace) -> None:
     except ValueError as err:
         value = os.environ[CLUSTER_TIMEOUT_ENV]
         raise ProgrammeError(CLUSTER_TIMEOUT_ENV, value, "1 to 600 (s)") from err
+    for flag, folder in (("--out", args.out), ("--references", args.references)):
+        if folder is not None and (error := output_folder_error(folder)):
+            raise ProgrammeError(flag, str(folder), error)
 
 
 def _compare(args: argparse.Namespace) -> int:
