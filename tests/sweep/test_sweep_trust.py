@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rail_abs_sim import sweep
 from rail_abs_sim.sweep import SweepError, load_sweep
 from rail_abs_sim.sweep import cli as sweep_cli
 from rail_abs_sim.sweep.spec import MAX_CASES, Grid, _design
@@ -207,3 +208,26 @@ def test_a_full_disk_ends_the_sweep_naming_the_path_and_leaves_no_truncated_tabl
 
 def sweep_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "rail_abs_sim.sweep.cli", *args]
+
+
+def test_a_factor_of_lists_runs_and_its_column_is_text(tmp_path):
+    faults = [[], [{"axle": 0, "kind": "stuck", "time": 0.5}]]
+    doc = {"name": "faults", "base": "paper.yaml", "controllers": ["bang_bang"],
+           "factors": {"sensors.faults": faults, "control.dt": [0.01, 0.02],
+                       "end.t_max": [1.0]}}  # fmt: skip
+    spec = write_sweep(tmp_path, doc)
+    result = sweep.run_spec(spec, tmp_path / "out", serial=True, metric="max_slip")
+    frame = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert not frame["error"].astype(bool).any()
+    texts = ["[]", '[{"axle": 0, "kind": "stuck", "time": 0.5}]']
+    assert list(frame["sensors.faults"]) == [texts[0], texts[0], texts[1], texts[1]]
+    assert (tmp_path / "out" / "heatmap_max_slip.png") in result.files
+    assert frame["key"].nunique() == 4  # four scenarios, each run
+
+
+def test_parameters_for_no_controller_are_refused(tmp_path, capsys):
+    args = ["--controller", "none", "--params", "threshold=0.5", "--out", str(tmp_path / "o")]
+    assert wsp_cli.main(args) == 2
+    assert "--params = 'threshold=0.5' is invalid: allowed none with --controller none" in (
+        capsys.readouterr().err
+    )

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from rail_abs_sim.sweep.output import write_whole
-from rail_abs_sim.sweep.spec import Case, SweepSpec
+from rail_abs_sim.sweep.spec import Case, SweepSpec, factor_label
 
 ROW_KEYS = ("case", "key", "controller", "seed")  # then the factors, the metrics, the outcome
 OUTCOME = ("end_reason", "wall_time", "error")
@@ -206,7 +206,7 @@ def row_of(case: Case, key: str, computed: Mapping[str, Any]) -> dict[str, Any]:
     """The case's row: where it sits in the sweep, then what its job computed."""
     seed = math.nan if case.seed is None else case.seed
     head = {"case": case.index, "key": key, "controller": case.controller, "seed": seed}
-    return {**head, **case.factors, **computed}
+    return {**head, **{k: factor_label(v) for k, v in case.factors.items()}, **computed}
 
 
 Progress = Callable[[int, int], None]  # (done, failed) after each finished case

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from rail_abs_sim.sweep.output import write_whole
-from rail_abs_sim.sweep.spec import SweepSpec
+from rail_abs_sim.sweep.spec import SweepSpec, factor_label
 
 WORST = 10  # worst cases listed in the summary
 KEY_METRICS = ("stopping_distance", "wheel_lock_time_total", "air_consumption", "max_slip")
@@ -84,12 +84,20 @@ def _cell(value: Any) -> str:
     return str(value).replace("|", "/")
 
 
+def labels(spec: SweepSpec, factor: str) -> list[Any]:
+    """The factor's values as its column holds them, each once, in the sweep's order."""
+    return list(dict.fromkeys(factor_label(v) for v in spec.factors[factor]))
+
+
 def heat_map(spec: SweepSpec, frame: pd.DataFrame, metric: str, out: Path) -> Path | None:
     """metric over the first two factors (mean over the others and the seeds), one panel per
-    controller; None where the sweep has fewer than two factors or the metric is not there."""
+    controller; None where the sweep has fewer than two factors or the metric is not there, or
+    has no value in any case."""
     ok = frame[~frame["error"].astype(bool)]
     if len(spec.factors) < 2 or metric not in ok.columns or ok.empty:
         return None
+    if not np.isfinite(ok[metric].astype(float)).any():
+        return None  # reached in no case: nothing to map
     import matplotlib as mpl  # noqa: PLC0415
 
     mpl.use("Agg")
@@ -108,7 +116,7 @@ def heat_map(spec: SweepSpec, frame: pd.DataFrame, metric: str, out: Path) -> Pa
         grid = (
             ok[ok["controller"] == name]
             .pivot_table(index=rows_f, columns=cols_f, values=metric, aggfunc="mean")
-            .reindex(index=list(spec.factors[rows_f]), columns=list(spec.factors[cols_f]))
+            .reindex(index=labels(spec, rows_f), columns=labels(spec, cols_f))
         )
         image = axis.imshow(grid.to_numpy(float), origin="lower", aspect="auto", cmap="viridis",
                             vmin=low, vmax=high)  # fmt: skip

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -307,6 +308,14 @@ def _case(
         ) from None
     _check_controller(scenario, controller["name"], factors)
     return Case(index, factors, controller["name"], seed, scenario_document(scenario))
+
+
+def factor_label(value: Any) -> Any:
+    """A factor's value as its column in the results holds it: a scalar as it is, a list or a
+    mapping (a sensor's faults, say) as JSON text."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return json.dumps(value, sort_keys=True, default=str)
 
 
 def copied_along(base: Mapping[str, Any], paths: Iterable[str]) -> dict[str, Any]:

@@ -152,6 +152,8 @@ def _controller(args: argparse.Namespace) -> ControllerUnderTest:
         if parsed is None:
             raise ProgrammeError("--params", item, "key=value with a finite number")
         params[parsed[0]] = parsed[1]
+    if args.controller == "none" and not node and params:
+        raise ProgrammeError("--params", " ".join(args.params), "none with --controller none")
     truth = None if args.truth_inputs is None else args.truth_inputs == "true"
     return ControllerUnderTest(args.controller, params, truth, node)
 
