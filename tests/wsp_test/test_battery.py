@@ -157,3 +157,27 @@ def test_compare_puts_the_scorecards_side_by_side(cards, tmp_path):
         assert f"**{name}**" in table
     low = next(line for line in table.splitlines() if line.startswith("| low_emergency_160 |"))
     assert low.count("FAIL") >= 1  # WSP off's lock, at least
+
+
+def test_compare_refuses_what_is_no_scorecard_and_mixed_programmes_unless_allowed(
+    cards, tmp_path, capsys
+):
+    """A JSON that is not a scorecard, and scorecards of two programmes (the shipped one and a
+    one-case programme of its own, run for real), are bad input; --allow-mixed marks them."""
+    from rail_abs_sim.wsp_test.cli import main  # noqa: PLC0415
+
+    shipped = str(cards["none"][1])
+    for text in ('{"cases": 1}', "[1, 2]"):
+        (tmp_path / "not_a_card").mkdir(exist_ok=True)
+        (tmp_path / "not_a_card" / "scorecard.json").write_text(text)
+        assert main(["--compare", shipped, str(tmp_path / "not_a_card")]) == 2
+        assert "is not a scorecard (" in capsys.readouterr().err
+    programme = _shipped_subset(tmp_path, ("dry_emergency_120",))
+    other = tmp_path / "other"
+    wsp_test.run(load_programme(programme), CONTROLLERS["none"], other, workers=2)
+    assert main(["--compare", shipped, str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "scorecards of different programmes" in err and "--allow-mixed" in err
+    assert main(["--compare", shipped, str(other), "--allow-mixed", "--out", str(tmp_path)]) == 0
+    table = (tmp_path / "compare.md").read_text()
+    assert "**Mixed programmes**" in table and table.count(", programme ") == 2

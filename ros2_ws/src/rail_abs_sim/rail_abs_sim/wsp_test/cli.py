@@ -5,7 +5,7 @@ shell over wsp_test.run).
              [--programme FILE] --out DIR [--references DIR] [--graph] [--scheduler ADDR]
              [--workers N] [--serial]
     wsp_test --controller-node COMMAND [--controller LABEL] --graph --out DIR ...
-    wsp_test --compare DIR_A DIR_B ... --out DIR
+    wsp_test --compare DIR_A DIR_B ... [--allow-mixed] --out DIR
 
 Exit status: 0 every case passed; 6 the battery ran and some cases failed their criteria (the
 scorecard says which); 5 some runs raised (each case with its error); 4 the cluster did not run
@@ -35,7 +35,7 @@ from rail_abs_sim.sweep.engine import (
 from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
 from rail_abs_sim.wsp_test import ControllerUnderTest, ProgrammeError, load_programme, run
 from rail_abs_sim.wsp_test.programme import default_programme
-from rail_abs_sim.wsp_test.scorecard import compare
+from rail_abs_sim.wsp_test.scorecard import compare, scorecard_problem
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_WRITE_FAILED, EXIT_CLUSTER_LOST = 0, 2, 3, 4
 EXIT_RUNS_FAILED, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 5, 6, 130
@@ -73,6 +73,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         type=Path,
         metavar="DIR",
         help="scorecard folders to put side by side",
+    )
+    parser.add_argument(
+        "--allow-mixed",
+        action="store_true",
+        help="with --compare: scorecards of different programmes too, each marked",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser.parse_args(argv)
@@ -180,12 +185,20 @@ def _compare(args: argparse.Namespace) -> int:
     for folder in args.compare:
         path = folder / "scorecard.json"
         try:
-            cards.append(json.loads(path.read_text()))
+            card = json.loads(path.read_text())
         except (OSError, ValueError) as err:
-            print(
-                f"wsp_test: --compare {folder}: no readable scorecard.json ({err})", file=sys.stderr
-            )
-            return EXIT_BAD_INPUT
+            return _bad_compare(f"{folder}: no readable scorecard.json ({err})")
+        if (problem := scorecard_problem(card)) is not None:
+            return _bad_compare(f"{path} is not a scorecard ({problem})")
+        cards.append(card)
+    programmes = {(c["programme"], c.get("programme_hash")) for c in cards}
+    if len(programmes) > 1 and not args.allow_mixed:
+        found = "; ".join(
+            f"{folder}: {c['programme']} ({c.get('programme_hash') or 'no hash'})"
+            for folder, c in zip(args.compare, cards, strict=True)
+        )
+        return _bad_compare(f"scorecards of different programmes ({found}); --allow-mixed "
+                            "puts them side by side all the same, marked")  # fmt: skip
     text = compare(cards)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -194,6 +207,11 @@ def _compare(args: argparse.Namespace) -> int:
     else:
         print(text, end="")
     return EXIT_OK
+
+
+def _bad_compare(reason: str) -> int:
+    print(f"wsp_test: --compare {reason}", file=sys.stderr)
+    return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

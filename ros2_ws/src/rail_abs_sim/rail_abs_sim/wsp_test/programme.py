@@ -25,6 +25,9 @@ The base's controller section is ignored: the controller under test and the orac
 from __future__ import annotations
 
 import copy
+import dataclasses
+import hashlib
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -122,6 +125,25 @@ class Programme:
     path: Path
     cases: tuple[ProgrammeCase, ...]
     strategies: tuple[Strategy, ...] = (PEAK,)  # the reference: the shortest stop of these
+
+
+def programme_hash(programme: Programme) -> str:
+    """A hash of what the programme runs and judges: every case's whole scenario and criteria,
+    and the reference's strategies (not the file's layout or comments)."""
+    content = {"name": programme.name, "cases": programme.cases, "strategies": programme.strategies}
+    text = json.dumps(_plain(content), sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _plain(value: Any) -> Any:
+    """value as JSON's types: dataclasses and mappings as dicts, tuples as lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
 
 
 def default_programme() -> Path:

@@ -13,6 +13,7 @@ from typing import Any
 
 from rail_abs_sim.sweep.output import write_whole
 from rail_abs_sim.wsp_test.battery import FIGURE, CaseScore, Scorecard
+from rail_abs_sim.wsp_test.programme import programme_hash
 
 # the scorecard's columns: metric, heading, format
 COLUMNS = (
@@ -38,6 +39,7 @@ def scorecard_dict(card: Scorecard) -> dict[str, Any]:
     finite = [e for e in extensions if e is not None]
     return {
         "programme": card.programme.name,
+        "programme_hash": programme_hash(card.programme),
         "controller": card.controller.name,
         "params": dict(card.controller.params),
         "truth_inputs": card.controller.truth_inputs,
@@ -272,19 +274,52 @@ def _case_section(case: CaseScore) -> str:
     )
 
 
+def scorecard_problem(card: Any) -> str | None:
+    """What keeps a JSON document from being a scorecard (None: nothing)."""
+    if not isinstance(card, Mapping):
+        return "not a mapping"
+    for key, kind in (("programme", str), ("controller", str), ("summary", Mapping),
+                      ("cases", list)):  # fmt: skip
+        if not isinstance(card.get(key), kind):
+            return f"no {key} {kind.__name__}"
+    summary = card["summary"]
+    if not all(isinstance(summary.get(k), int) for k in ("cases", "passed")):
+        return "its summary lacks the counts of cases and passes"
+    for case in card["cases"]:
+        if not (isinstance(case, Mapping) and isinstance(case.get("name"), str)
+                and isinstance(case.get("passed"), bool)
+                and isinstance(case.get("metrics"), Mapping)):  # fmt: skip
+            return "a case without its name, verdict and metrics"
+    return None
+
+
+def _card_line(card: Mapping[str, Any], mixed: bool) -> str:
+    summary = card["summary"]
+    line = (
+        f"- **{card['controller']}**: {summary['passed']} of {summary['cases']} passed, mean "
+        f"extension {_cell(summary.get('mean_extension'), '{:+.1f}')} %"
+    )
+    if mixed:
+        line += f", programme {card['programme']} ({card.get('programme_hash') or 'no hash'})"
+    return line
+
+
 def compare(cards: Sequence[Mapping[str, Any]]) -> str:
     """Several scorecards' JSON side by side (Markdown): per case, each controller's verdict
-    and extension."""
+    and extension; each card's programme named where they are not all of one."""
     names = [card["controller"] for card in cards]
+    programmes = {(c["programme"], c.get("programme_hash")) for c in cards}
+    mixed = len(programmes) > 1
     head = ["case", *(f"{n}: pass, ext. (%)" for n in names)]
     lines = [
         "# WSP test scorecards compared",
         "",
         *(
-            f"- **{c['controller']}**: {c['summary']['passed']} of {c['summary']['cases']} "
-            f"passed, mean extension {_cell(c['summary']['mean_extension'], '{:+.1f}')} %"
-            for c in cards
+            ["**Mixed programmes**: these scorecards are of different programmes.", ""]
+            if mixed
+            else []
         ),
+        *(_card_line(c, mixed) for c in cards),
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
