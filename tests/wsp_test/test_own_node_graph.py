@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -98,9 +101,13 @@ finally:
 
 
 def test_wsp_test_scores_a_node_of_ones_own_through_the_graph(tmp_path):
+    """The node's command is a shell that leaves a child behind (`sleep ... &`) and becomes the
+    node: the runner stops the node's whole process group, so nothing of it outlives a run."""
     (tmp_path / "my_wsp.py").write_text(NODE)
     programme = _shipped_subset(tmp_path, ("dry_emergency_120", "low_emergency_80"))
-    command = f"{sys.executable} {tmp_path / 'my_wsp.py'}"
+    marker = f"{600 + os.getpid() % 1000}.{time.time_ns() % 10**6}"  # this test's sleeps alone
+    node = f"{sys.executable} {tmp_path / 'my_wsp.py'}"
+    command = f"sh -c 'sleep {marker} & exec {node}'"
     done = subprocess.run(
         [sys.executable, "-m", "rail_abs_sim.wsp_test.cli", "--controller-node", command,
          "--controller", "my_wsp", "--programme", str(programme), "--graph", "--workers", "2",
@@ -118,6 +125,19 @@ def test_wsp_test_scores_a_node_of_ones_own_through_the_graph(tmp_path):
     assert dry["passed"] and dry["metrics"]["vent_cycles"] == 0
     assert low["metrics"]["vent_cycles"] > 0  # the node acted on the low rail
     assert math.isfinite(low["metrics"]["stopping_distance_extension"])
+    assert not processes_running(f"sleep\0{marker}"), "the node's children outlived it"
+
+
+def processes_running(command_line: str) -> list[str]:
+    """The pids whose command line (NUL-separated, as /proc has it) starts with command_line."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and (entry / "cmdline").read_text().startswith(command_line):
+                found.append(entry.name)
+        except OSError:  # gone meanwhile
+            continue
+    return found
 
 
 def test_a_node_of_ones_own_needs_the_graph(tmp_path):

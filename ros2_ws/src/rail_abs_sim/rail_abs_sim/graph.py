@@ -96,9 +96,12 @@ class NodeProcess:
         return self.process.poll()
 
     def interrupt(self) -> None:
+        """SIGINT to the node's process group: the node, and whatever it started (a node of
+        one's own may be a shell's child, with children of its own)."""
         if self.process is not None and self.process.poll() is None:
             self.stopped_by_runner = True
-            self.process.send_signal(signal.SIGINT)
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.process.pid, signal.SIGINT)
 
     def release(self, domain_id: int | None) -> None:
         """Open the node's start gate into the domain (None: close it, the run does not start)."""
@@ -129,6 +132,7 @@ class NodeProcess:
             time.sleep(1.0)
             self.process.kill()
             rc = self.process.wait()
+        end_group(self.process.pid)
         if self.pump is not None:
             self.pump.join(timeout=5.0)  # the log is complete
         return rc
@@ -139,6 +143,20 @@ class NodeProcess:
             return ""
         lines = self.log.read_text(errors="replace").splitlines()
         return next((line.strip() for line in reversed(lines) if ERROR_LINE.search(line)), "")
+
+
+def end_group(pgid: int, grace: float = 1.0) -> None:
+    """Stop what is left of a process group whose leader has exited (a node's children, left
+    running): SIGTERM, and SIGKILL after grace s."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        deadline = time.monotonic() + grace
+        try:
+            os.killpg(pgid, sig)
+            while time.monotonic() < deadline:
+                time.sleep(0.02)
+                os.killpg(pgid, 0)  # ProcessLookupError: the group is gone
+        except ProcessLookupError:
+            return
 
 
 def start_with_stop_signals_blocked(
