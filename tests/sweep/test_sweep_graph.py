@@ -5,6 +5,8 @@ within 0.1 %, and carry the wall-clock metrics an in-process run has not."""
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import pytest
 
@@ -29,3 +31,21 @@ def test_a_graph_sweep_equals_the_in_process_one(tmp_path):
             assert math.isclose(ours, theirs, rel_tol=1e-3), (metric, ours, theirs)
     assert graph.frame["wall_latency_p50"].notna().all()  # the graph's own
     assert library["wall_latency_p50"].isna().all()
+
+
+def test_a_failed_graph_case_keeps_its_node_logs_in_the_results_folder(tmp_path, monkeypatch):
+    """A controller that exits mid-run fails its case; the case's run folder is temporary, so
+    the nodes' logs are kept under DIR/logs/<key>, and its row's error cites them there."""
+    tests = Path(__file__).resolve().parents[1]
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join([str(tests), os.environ.get("PYTHONPATH", "")])
+    )
+    doc = {**SMALL, "factors": {"initial.speed": [15.0], "control.dt": [0.01]},
+           "controllers": ["support.hostile:Exits"]}  # fmt: skip
+    result = sweep.run_spec(write_sweep(tmp_path, doc), tmp_path / "out", serial=True, graph=True)
+    (error,), (key,) = result.frame["error"], result.frame["key"]
+    folder = tmp_path / "out" / "logs" / key
+    assert error.startswith("run_scenario exit 3: ") and f"logs in {folder}" in error, error
+    assert "sweep-case-" not in error  # no folder that is gone
+    assert {p.name for p in folder.iterdir()} >= {"controller.log", "plant.log", "recorder.log"}
+    assert "running 'paper'" in (folder / "plant.log").read_text()

@@ -106,9 +106,15 @@ def run_case_graph(
                 str(Path(tmp) / "run"), "--quiet", "--allow-fallback", *runner_args]  # fmt: skip
         done = subprocess.run(argv, capture_output=True, text=True, check=False)
         if done.returncode != 0:
-            lines = (done.stderr.strip().splitlines() or ["no output"])[-1]
-            error = f"run_scenario exit {done.returncode}: {lines}"
-            return {"end_reason": "error", "error": error, "wall_time": time.perf_counter() - start}
+            run = Path(tmp) / "run"
+            line = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            line = line.replace(str(run / "logs"), LOGS_HERE).replace(str(run), "its run folder")
+            return {
+                "end_reason": "error",
+                "error": f"run_scenario exit {done.returncode}: {line}",
+                "wall_time": time.perf_counter() - start,
+                LOGS: node_logs(run / "logs"),
+            }
         bag = read_bag(Path(tmp) / "run" / "bag")
         report = compute_metrics(bag)
         metrics = {m.name: _plain(m.value) for m in report.metrics}
@@ -116,6 +122,38 @@ def run_case_graph(
     code = report.value("end_reason")
     reason = {1: "stopped", 2: "time_limit", 4: "distance"}.get(int(code or 0), f"end {code}")
     return {**metrics, "end_reason": reason, "error": "", "wall_time": time.perf_counter() - start}
+
+
+LOGS = "_logs"  # a failed graph case's node logs ({node: text}): kept by the client, not a column
+LOGS_HERE = "<the case's logs>"  # where the error names them; the client puts their folder in
+LOG_TAIL = 200  # the last lines of each node's log that a failed case keeps
+
+
+def node_logs(folder: Path) -> dict[str, str]:
+    """The last LOG_TAIL lines of each node's log in folder."""
+    logs = {}
+    for path in sorted(folder.glob("*.log")):
+        lines = path.read_text(errors="replace").splitlines()[-LOG_TAIL:]
+        logs[path.stem] = "\n".join(lines) + "\n"
+    return logs
+
+
+def keep_logs(computed: Mapping[str, Any], folder: Path | None) -> dict[str, Any]:
+    """computed without its node logs, which go to folder (DIR/logs/<key>), cited in its error."""
+    row = {k: v for k, v in computed.items() if k != LOGS}
+    logs = computed.get(LOGS)
+    if not logs:
+        return row
+    where = "its logs were not kept (no results folder)"
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        for node, text in logs.items():
+            write_whole(folder / f"{node}.log", lambda path, text=text: path.write_text(text))
+        where = str(folder)
+    error = str(row.get("error", ""))
+    cited = error.replace(LOGS_HERE, where)
+    row["error"] = cited if LOGS_HERE in error else f"{error}; logs in {where}"
+    return row
 
 
 @dataclass(frozen=True)
@@ -273,10 +311,13 @@ def execute_parts(
                 pending.setdefault(f"{n}-{key}", (n, key, []))[2].append(case)
     failed = sum(1 for part_rows in rows for row in part_rows.values() if row.get("error"))
 
-    def finished(run: str, computed: Mapping[str, Any]) -> None:
+    def finished(run: str, result: Mapping[str, Any]) -> None:
         nonlocal failed
         n, key, cases = pending[run]
-        parts[n].store.save(key, computed, parts[n].job)
+        store = parts[n].store
+        logs = None if store.folder is None else store.folder.parent / "logs" / key
+        computed = keep_logs(result, logs)
+        store.save(key, computed, parts[n].job)
         for case in cases:
             rows[n][case.index] = row_of(case, key, computed)
             failed += bool(computed.get("error"))
