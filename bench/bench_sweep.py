@@ -30,7 +30,8 @@ import yaml
 from figures import Figures, cpu_model
 
 from rail_abs_sim.sweep import SweepSpec, load_sweep, run_spec
-from rail_abs_sim.sweep.engine import embedded_cluster, run_case
+from rail_abs_sim.sweep.cluster import embedded_cluster
+from rail_abs_sim.sweep.engine import run_case
 from rail_abs_sim.sweep.spec import sweep_from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]

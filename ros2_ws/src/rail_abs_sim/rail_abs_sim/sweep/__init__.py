@@ -14,16 +14,10 @@ from typing import Any
 
 import pandas as pd
 
-from rail_abs_sim.sweep.engine import (
-    GRAPH,
-    IN_PROCESS,
-    CaseStore,
-    ClusterLostError,
-    execute,
-    stored_rows,
-)
+from rail_abs_sim.sweep.cluster import ClusterLostError
+from rail_abs_sim.sweep.engine import GRAPH, IN_PROCESS, CaseStore, execute, stored_rows
 from rail_abs_sim.sweep.engine import Progress as Progress
-from rail_abs_sim.sweep.output import write_whole
+from rail_abs_sim.sweep.output import write_text
 from rail_abs_sim.sweep.report import heat_map, summary, table, write_tables
 from rail_abs_sim.sweep.spec import Case, SweepError, SweepSpec, load_sweep
 
@@ -99,8 +93,7 @@ def _write(
     if frame.empty:
         return []
     files = write_tables(frame, out)
-    text = summary(spec, frame, computed, metric)
-    write_whole(out / "summary.md", lambda path: path.write_text(text))
+    write_text(out / "summary.md", summary(spec, frame, computed, metric))
     files.append(out / "summary.md")
     image = heat_map(spec, frame, metric, out)
     return files + ([image] if image is not None else [])

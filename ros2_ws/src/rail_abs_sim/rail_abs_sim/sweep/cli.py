@@ -21,7 +21,7 @@ from pathlib import Path
 import yaml
 
 from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
-from rail_abs_sim.sweep.engine import cluster_timeout, scheduler_address_error
+from rail_abs_sim.sweep.cluster import cluster_timeout, scheduler_address_error
 from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
 from rail_abs_sim.sweep.spec import MAX_CASES
 

@@ -35,6 +35,16 @@ def output_folder_error(folder: Path) -> str | None:
     return None
 
 
+def write_text(path: Path, text: str) -> None:
+    """text into path, whole (write_whole)."""
+    write_whole(path, lambda partial: partial.write_text(text))
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """data into path, whole (write_whole)."""
+    write_whole(path, lambda partial: partial.write_bytes(data))
+
+
 def write_whole(path: Path, write: Callable[[Path], object]) -> None:
     """write(partial) into path's temporary sibling, then renamed to path: path is whole, or
     as it was; ResultsWriteError where it cannot be written."""

@@ -132,8 +132,8 @@ def heat_map(spec: SweepSpec, frame: pd.DataFrame, metric: str, out: Path) -> Pa
         figure.colorbar(image, ax=axes[0].tolist(), label=metric)
     figure.suptitle(f"{spec.name}: {metric} (mean; blank: not reached in the run, or failed)")
     path = out / f"heatmap_{metric}.png"
-    save = {"format": "png", "dpi": 110, "bbox_inches": "tight"}
-    write_whole(path, lambda partial: figure.savefig(partial, **save))
+    write_whole(path, lambda partial: figure.savefig(partial, format="png", dpi=110,
+                                                     bbox_inches="tight"))  # fmt: skip
     plt.close(figure)
     return path
 

@@ -27,7 +27,7 @@ from pathlib import Path
 from rail_abs_sim.runner import node_command, param_pair
 from rail_abs_sim.sweep import ClusterLostError
 from rail_abs_sim.sweep.cli import ProgressBar, print_damaged
-from rail_abs_sim.sweep.engine import (
+from rail_abs_sim.sweep.cluster import (
     CLUSTER_TIMEOUT_ENV,
     cluster_timeout,
     scheduler_address_error,

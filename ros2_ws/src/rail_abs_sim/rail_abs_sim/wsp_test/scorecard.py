@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from rail_abs_sim.sweep.output import write_whole
+from rail_abs_sim.sweep.output import write_bytes, write_text
 from rail_abs_sim.wsp_test.battery import FIGURE, CaseScore, Scorecard
 from rail_abs_sim.wsp_test.programme import programme_hash
 
@@ -107,16 +107,14 @@ def write_scorecard(card: Scorecard, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     data = scorecard_dict(card)
     paths = [out / "scorecard.json", out / "scorecard.md", out / "scorecard.html"]
-    text = json.dumps(data, indent=1, sort_keys=True) + "\n"
-    write_whole(paths[0], lambda path: path.write_text(text))
+    write_text(paths[0], json.dumps(data, indent=1, sort_keys=True) + "\n")
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     for case in card.cases:
         if case.metrics.get(FIGURE):
-            png = base64.b64decode(case.metrics[FIGURE])
-            write_whole(figures / f"{case.name}.png", lambda path, png=png: path.write_bytes(png))
-    for path, text in ((paths[1], markdown(card, data)), (paths[2], page(card, data))):
-        write_whole(path, lambda partial, text=text: partial.write_text(text))
+            write_bytes(figures / f"{case.name}.png", base64.b64decode(case.metrics[FIGURE]))
+    write_text(paths[1], markdown(card, data))
+    write_text(paths[2], page(card, data))
     return paths
 
 
