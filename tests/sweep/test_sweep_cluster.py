@@ -139,18 +139,22 @@ def test_a_worker_killed_mid_sweep_changes_nothing(tmp_path, local_dask):
 
 
 def test_an_interrupted_sweep_keeps_its_cases_and_its_rerun_computes_the_rest(tmp_path):
+    """Ctrl-C as a terminal sends it, to the whole process group (the embedded cluster's
+    workers too): one line from the sweep, no worker's traceback, exit 130."""
     spec = write_sweep(tmp_path, BIGGER)
     out = tmp_path / "out"
     run = subprocess.Popen(
         sweep_cli(str(spec), "--out", str(out), "--workers", "2", "--quiet"),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
     deadline = time.monotonic() + 300
     while len(list((out / "cases").glob("*.json"))) < 4 and time.monotonic() < deadline:
         time.sleep(0.05)
-    run.send_signal(signal.SIGINT)
+    os.killpg(run.pid, signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1] == "sweep: interrupted; the finished cases are kept"
     kept = len(list((out / "cases").glob("*.json")))
     assert 4 <= kept < 16, kept
     again = subprocess.run(

@@ -51,6 +51,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command; SIGINT while it reads its input or starts is one line and exit 130 too."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("sweep: interrupted; the finished cases are kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = parse_args(argv)
     try:
         if args.max_cases < 1:

@@ -9,6 +9,7 @@ import contextlib
 import itertools
 import math
 import os
+import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
@@ -209,16 +210,30 @@ def embedded_cluster(workers: int) -> Iterator[Any]:
 
     # the workers' statistical profiler samples every thread's stack each 10 ms: on these
     # pure-Python cases it cost 38 % (bench/bench_sweep.py); off for ours
-    with (
-        dask.config.set({"distributed.worker.profile.enabled": False}),
-        LocalCluster(
+    with dask.config.set({"distributed.worker.profile.enabled": False}), _stop_signals_held():
+        cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
             # no dashboard, and the scheduler's HTTP endpoints on a free port, not 8787
             scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+        )
+    with cluster, Client(cluster) as client:
+        from rail_abs_sim.sweep.worker_signals import IgnoreInterrupt  # noqa: PLC0415
+
+        client.register_plugin(IgnoreInterrupt())
         yield client
+
+
+@contextlib.contextmanager
+def _stop_signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held pending while the cluster starts, and delivered once it is up,
+    to be stopped as a whole: a LocalCluster interrupted while its workers start fails its own
+    close (distributed's SpecCluster asserts on a worker still in Status.init)."""
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

@@ -84,6 +84,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command; SIGINT while it reads its input or starts is one line and exit 130 too."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("wsp_test: interrupted; the finished runs are kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args = parse_args(argv)
     if args.compare:
         return _compare(args)
