@@ -100,3 +100,21 @@ def test_a_scenario_with_faults_writes_out_and_reads_back_the_same():
 def test_a_bad_fault_is_refused_with_its_field_named(fault, field):
     with pytest.raises(ScenarioError, match=field.replace("[", r"\[").replace("]", r"\]")):
         make_scenario(vehicle={"preset": "coach", "overrides": {}}, sensors={"faults": [fault]})
+
+
+@pytest.mark.parametrize(
+    ("fields", "field"),
+    [
+        ({"sensors": {"faults": [{"axle": 0, "kind": "zero", "time": 30.0}]},
+          "end": {"t_max": 30.0}}, "sensors.faults[0].time"),
+        ({"sensors": {"faults": [{"axle": 0, "kind": "zero", "position": 900.0}]},
+          "end": {"t_max": 60.0, "distance": 800.0}}, "sensors.faults[0].position"),
+        ({"controller_failure": {"time": 75.0}, "end": {"t_max": 60.0}},
+         "controller_failure.time"),
+    ],
+)  # fmt: skip
+def test_a_fault_or_failure_that_can_never_act_is_refused(fields, field):
+    """Past the run's end (t_max, or the distance it ends at), nothing acts: bad input."""
+    pattern = field.replace("[", r"\[").replace("]", r"\]") + r" = .* the run ends before it acts"
+    with pytest.raises(ScenarioError, match=pattern):
+        make_scenario(vehicle={"preset": "coach", "overrides": {}}, **fields)

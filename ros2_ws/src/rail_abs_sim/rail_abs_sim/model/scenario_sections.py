@@ -490,7 +490,24 @@ def scenario_fields(data: object) -> dict[str, Any]:
         "controller_failure_time": _controller_failure(data.get("controller_failure")),
     }
     _check_fault_axles(fields)
+    _check_reachable(fields)
     return fields
+
+
+def _check_reachable(fields: Mapping[str, Any]) -> None:
+    """Every fault and unit failure can act: its time before end.t_max, its position before
+    end.distance where the run ends there."""
+    end: EndConditions = fields["end"]
+    bounds = {"time": ("end.t_max", end.t_max), "position": ("end.distance", end.distance)}
+    for i, fault in enumerate(fields["sensors"].faults):
+        name, bound = bounds[fault.trigger]
+        if bound is not None and fault.start >= bound:
+            allowed = f"a {fault.trigger} before {name} = {bound:g}: the run ends before it acts"
+            raise ScenarioError(f"sensors.faults[{i}].{fault.trigger}", fault.start, allowed)
+    failure = fields["controller_failure_time"]
+    if failure is not None and failure >= end.t_max:
+        allowed = f"a time before end.t_max = {end.t_max:g}: the run ends before it acts"
+        raise ScenarioError("controller_failure.time", failure, allowed)
 
 
 def _check_fault_axles(fields: Mapping[str, Any]) -> None:
