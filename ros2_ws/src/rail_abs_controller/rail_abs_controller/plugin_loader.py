@@ -20,7 +20,7 @@ def available() -> list[str]:
 @functools.cache
 def _registered() -> dict[str, EntryPoint]:
     """The group's entry points by name, read once per process (a read scans every installed
-    distribution's metadata: 14 ms here, paid per case by a sweep's checks otherwise)."""
+    distribution's metadata, some 10 ms: a sweep checks each case's plugin)."""
     return {ep.name: ep for ep in entry_points(group=GROUP)}
 
 

@@ -320,8 +320,8 @@ def factor_label(value: Any) -> Any:
 
 def copied_along(base: Mapping[str, Any], paths: Iterable[str]) -> dict[str, Any]:
     """base, with the mappings and lists on each dotted path copied (the rest shared), so that
-    set_path along them leaves base as it was: a whole deep copy per case cost a sweep's check
-    most of its time."""
+    set_path along them leaves base as it was (a whole deep copy per case would take most of a
+    sweep's check)."""
     document = dict(base)
     for path in paths:
         here: Any = document

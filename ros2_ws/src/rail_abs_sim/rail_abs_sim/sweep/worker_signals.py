@@ -2,7 +2,7 @@
 
 A Ctrl-C at the terminal goes to the whole process group: the client, and each worker process
 of the LocalCluster. The client stops the sweep (one line, exit 130) and closes the cluster;
-the workers, left alone, printed a KeyboardInterrupt traceback each.
+the workers, left alone, would each print a KeyboardInterrupt traceback.
 """
 
 from __future__ import annotations
