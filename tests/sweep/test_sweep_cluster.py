@@ -188,14 +188,20 @@ def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_p
     (tmp_path / "second").mkdir()
     cluster = LocalDask(tmp_path / "second", workers=2)
     try:
-        again = subprocess.run(
-            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
-            capture_output=True, text=True, timeout=600, check=False,
-        )  # fmt: skip
+        rerun_completes(spec, out, cluster.address, len(stored))
     finally:
         cluster.stop()
+
+
+def rerun_completes(spec: Path, out: Path, address: str, stored: int) -> None:
+    """The sweep again on the cluster at address computes the 16 - stored runs not stored, to a
+    table equal to an undisturbed (serial) run's."""
+    again = subprocess.run(
+        sweep_cli(str(spec), "--out", str(out), "--scheduler", address, "--quiet"),
+        capture_output=True, text=True, timeout=600, check=False,
+    )  # fmt: skip
     assert again.returncode == 0, again.stderr
-    assert f"16 cases, {16 - len(stored)} computed now, 0 failed" in again.stderr
+    assert f"16 cases, {16 - stored} computed now, 0 failed" in again.stderr
     same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))
 
 
@@ -214,20 +220,15 @@ def test_a_stopped_scheduler_ends_the_sweep_with_exit_4_and_the_rerun_completes_
             _, err = run.communicate(timeout=120)
         finally:
             cluster.scheduler.send_signal(signal.SIGCONT)
+        assert run.returncode == 4, err
+        last = err.strip().splitlines()[-1]
+        assert last.startswith("sweep: the cluster did not run")
+        assert "did not answer within 5 s" in last
         stored = len(list((out / "cases").glob("*.json")))
-        again = subprocess.run(
-            sweep_cli(str(spec), "--out", str(out), "--scheduler", cluster.address, "--quiet"),
-            capture_output=True, text=True, timeout=600, check=False,
-        )  # fmt: skip
+        assert 2 <= stored < 16
+        rerun_completes(spec, out, cluster.address, stored)
     finally:
         cluster.stop()
-    assert run.returncode == 4, err
-    last = err.strip().splitlines()[-1]
-    assert last.startswith("sweep: the cluster did not run") and "did not answer within 5 s" in last
-    assert 2 <= stored < 16
-    assert again.returncode == 0, again.stderr
-    assert f"16 cases, {16 - stored} computed now, 0 failed" in again.stderr
-    same(pd.read_parquet(out / "results.parquet"), sweep.run(spec, serial=True))
 
 
 @pytest.mark.parametrize("server", ["http", "stopped"])

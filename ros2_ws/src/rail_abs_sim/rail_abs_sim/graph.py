@@ -167,8 +167,7 @@ def start_with_stop_signals_blocked(
     Before, a signal in the node's first 0.1 s, while the interpreter itself starts, printed a
     traceback or was lost, and the node then ran on to its start timeout. gated: its stdin is
     a pipe, its start gate (Graph.release)."""
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-    try:
+    with stop_signals_held():
         return subprocess.Popen(
             argv,
             env=env,
@@ -178,8 +177,17 @@ def start_with_stop_signals_blocked(
             text=True,
             start_new_session=True,
         )
+
+
+@contextlib.contextmanager
+def stop_signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked in this thread for the block, then delivered if they came: a
+    process or thread started meanwhile inherits the mask."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _pump(stream: IO[str], log: IO[str], on_line: Any) -> None:

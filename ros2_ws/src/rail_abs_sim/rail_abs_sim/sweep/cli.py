@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import yaml
@@ -51,12 +51,24 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command; SIGINT while it reads its input or starts is one line and exit 130 too."""
+    return ended("sweep", "case", lambda: _main(argv))
+
+
+def ended(prog: str, unit: str, command: Callable[[], int]) -> int:
+    """command()'s exit status, and the endings that keep every finished unit (a case, a run)
+    as one line each and their own status: interrupted (130, SIGINT or SIGTERM, also while the
+    command reads its input), the cluster lost (4), a results file not written (3)."""
     try:
-        return _main(argv)
+        return command()
     except KeyboardInterrupt:
-        print("sweep: interrupted; the finished cases are kept", file=sys.stderr)
+        print(f"{prog}: interrupted; the finished {unit}s are kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except ClusterLostError as lost:
+        print(f"{prog}: {lost}", file=sys.stderr)
+        return EXIT_CLUSTER_LOST
+    except ResultsWriteError as err:
+        print(f"{prog}: {err.strerror}; every finished {unit} is kept", file=sys.stderr)
+        return EXIT_WRITE_FAILED
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -78,15 +90,6 @@ def _main(argv: Sequence[str] | None) -> int:
             spec, args.out, scheduler=args.scheduler, workers=args.workers, serial=args.serial,
             graph=args.graph, metric=args.metric, progress=None if bar is None else bar.update,
         )  # fmt: skip
-    except KeyboardInterrupt:
-        print("sweep: interrupted; the finished cases are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except ClusterLostError as lost:
-        print(f"sweep: {lost}", file=sys.stderr)
-        return EXIT_CLUSTER_LOST
-    except ResultsWriteError as err:
-        print(f"sweep: {err.strerror}; every finished case is kept", file=sys.stderr)
-        return EXIT_WRITE_FAILED
     finally:
         if bar is not None:
             bar.close()

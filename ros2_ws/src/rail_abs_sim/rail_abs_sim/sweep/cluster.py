@@ -9,10 +9,11 @@ import contextlib
 import itertools
 import math
 import os
-import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
+
+from rail_abs_sim.graph import stop_signals_held
 
 RETRIES = 2  # a case's reruns where its worker died or it raised on the cluster's side
 # wall time a scheduler has to answer, at the start and at each look while the runs go on (s);
@@ -210,7 +211,10 @@ def embedded_cluster(workers: int) -> Iterator[Any]:
 
     # the workers' statistical profiler samples every thread's stack each 10 ms: on these
     # pure-Python cases it cost 38 % (bench/bench_sweep.py); off for ours
-    with dask.config.set({"distributed.worker.profile.enabled": False}), _stop_signals_held():
+    # SIGINT and SIGTERM wait until the cluster is up, to stop it whole: a LocalCluster
+    # interrupted while its workers start fails its own close (distributed's SpecCluster
+    # asserts on a worker still in Status.init)
+    with dask.config.set({"distributed.worker.profile.enabled": False}), stop_signals_held():
         cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
@@ -224,16 +228,3 @@ def embedded_cluster(workers: int) -> Iterator[Any]:
 
         client.register_plugin(IgnoreInterrupt())
         yield client
-
-
-@contextlib.contextmanager
-def _stop_signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM held pending while the cluster starts, and delivered once it is up,
-    to be stopped as a whole: a LocalCluster interrupted while its workers start fails its own
-    close (distributed's SpecCluster asserts on a worker still in Status.init)."""
-    held = (signal.SIGINT, signal.SIGTERM)
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

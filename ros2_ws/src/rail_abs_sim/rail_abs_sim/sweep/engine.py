@@ -93,13 +93,12 @@ def run_case_graph(
 
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="sweep-case-") as tmp:
-        path = Path(tmp) / "case.yaml"
+        path, run = Path(tmp) / "case.yaml", Path(tmp) / "run"
         path.write_text(yaml.safe_dump(dict(document), sort_keys=False))
-        argv = [sys.executable, "-m", "rail_abs_sim.runner", str(path), "--out",
-                str(Path(tmp) / "run"), "--quiet", "--allow-fallback", *runner_args]  # fmt: skip
+        argv = [sys.executable, "-m", "rail_abs_sim.runner", str(path), "--out", str(run),
+                "--quiet", "--allow-fallback", *runner_args]  # fmt: skip
         done = subprocess.run(argv, capture_output=True, text=True, check=False)
         if done.returncode != 0:
-            run = Path(tmp) / "run"
             line = (done.stderr.strip().splitlines() or ["no output"])[-1]
             line = line.replace(str(run / "logs"), LOGS_HERE).replace(str(run), "its run folder")
             return {
@@ -108,7 +107,7 @@ def run_case_graph(
                 "wall_time": time.perf_counter() - start,
                 LOGS: node_logs(run / "logs"),
             }
-        bag = read_bag(Path(tmp) / "run" / "bag")
+        bag = read_bag(run / "bag")
         report = compute_metrics(bag)
         metrics = {m.name: _plain(m.value) for m in report.metrics}
         metrics |= extra(bag) if extra is not None else {}

@@ -25,20 +25,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from rail_abs_sim.runner import node_command, param_pair
-from rail_abs_sim.sweep import ClusterLostError
-from rail_abs_sim.sweep.cli import ProgressBar, print_damaged
+from rail_abs_sim.sweep.cli import ProgressBar, ended, print_damaged
 from rail_abs_sim.sweep.cluster import (
     CLUSTER_TIMEOUT_ENV,
     cluster_timeout,
     scheduler_address_error,
 )
-from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
+from rail_abs_sim.sweep.output import output_folder_error
 from rail_abs_sim.wsp_test import ControllerUnderTest, ProgrammeError, load_programme, run
 from rail_abs_sim.wsp_test.programme import default_programme
 from rail_abs_sim.wsp_test.scorecard import compare, scorecard_problem
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_WRITE_FAILED, EXIT_CLUSTER_LOST = 0, 2, 3, 4
-EXIT_RUNS_FAILED, EXIT_CASES_FAILED, EXIT_INTERRUPTED = 5, 6, 130
+EXIT_OK, EXIT_BAD_INPUT, EXIT_RUNS_FAILED, EXIT_CASES_FAILED = 0, 2, 5, 6  # 3, 4, 130: ended
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -84,12 +82,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """The command; SIGINT while it reads its input or starts is one line and exit 130 too."""
-    try:
-        return _main(argv)
-    except KeyboardInterrupt:
-        print("wsp_test: interrupted; the finished runs are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    return ended("wsp_test", "run", lambda: _main(argv))
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -120,15 +113,6 @@ def _main(argv: Sequence[str] | None) -> int:
     except ProgrammeError as err:
         print(f"wsp_test: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("wsp_test: interrupted; the finished runs are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except ClusterLostError as lost:
-        print(f"wsp_test: {lost}", file=sys.stderr)
-        return EXIT_CLUSTER_LOST
-    except ResultsWriteError as err:
-        print(f"wsp_test: {err.strerror}; every finished run is kept", file=sys.stderr)
-        return EXIT_WRITE_FAILED
     finally:
         if bar is not None:
             bar.close()
