@@ -194,6 +194,7 @@ def scheduler_args(scheduler: str) -> tuple[str, ...]:
     return fifo_or_skip() if scheduler == "fifo" else ()
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("scheduler", SCHEDULERS)
 def test_killed_controller_falls_back_to_the_driver(scheduler, tmp_path):
     out = tmp_path / "kill"
@@ -226,6 +227,7 @@ def test_killed_controller_falls_back_to_the_driver(scheduler, tmp_path):
     )
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize("scheduler", SCHEDULERS)
 def test_sigterm_to_runner_leaves_a_readable_bag(scheduler, tmp_path):
     """Readable, and nothing the plant sent lost: every plant topic holds a message per state,
@@ -249,6 +251,7 @@ def test_sigterm_to_runner_leaves_a_readable_bag(scheduler, tmp_path):
     assert steps - 1 <= len(bag["/rail/brake/command"]) <= steps
 
 
+@pytest.mark.serial
 def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_path):
     """The recorder is stopped (SIGSTOP) while the plant runs on; SIGTERM to the runner; the
     recorder resumes a second later. The plant, stopped first, must wait for the recorder's
@@ -269,6 +272,7 @@ def test_an_interrupted_plant_waits_until_a_stalled_recorder_has_everything(tmp_
     assert published["rail/truth/state"] > 4000  # the plant ran on while the recorder stalled
 
 
+@pytest.mark.serial
 def test_commands_a_killed_controller_took_along_are_named_not_lost(tmp_path):
     """The recorder is stopped (SIGSTOP) while the controller answers on, then the controller is
     SIGKILLed: the commands still in flight to the recorder die with it. The recorder resumes
@@ -328,6 +332,7 @@ def test_real_time_mode_runs_and_measures_latency(tmp_path):
     assert report.value("wall_deadline_misses") == int(timing["deadline_miss"].sum())
 
 
+@pytest.mark.serial
 def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     out = tmp_path / "dead"
     rc, stderr = disturb_mid_run(out, 3.0, lambda _: kill(pid_of(out, "plant")), dt=MID_RUN_DT)
@@ -338,6 +343,7 @@ def test_a_dead_plant_is_named_and_the_bag_stays_readable(tmp_path):
     assert truth(bag).t[-1] >= 3.0
 
 
+@pytest.mark.serial
 def test_no_node_outlives_a_killed_runner(tmp_path):
     out = tmp_path / "orphans"
     runner = start_graph("paper.yaml", out, "--dt", str(MID_RUN_DT))

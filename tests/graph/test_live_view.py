@@ -223,6 +223,7 @@ def test_a_client_decodes_every_topic_of_a_lock_step_run_live(tmp_path):
     )
 
 
+@pytest.mark.serial
 def test_a_live_view_killed_mid_run_is_named_and_the_run_completes(tmp_path):
     out = tmp_path / "run"
 

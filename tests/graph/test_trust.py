@@ -179,6 +179,7 @@ def test_two_runs_without_a_domain_id_take_different_domains(alone, tmp_path):
         assert_same_truth(tmp_path / name / "bag", alone)
 
 
+@pytest.mark.serial
 def test_a_foreign_publisher_joining_mid_run_fails_the_run(tmp_path):
     out = tmp_path / "run"
     runner = start_graph("paper.yaml", out, "--dt", str(MID_RUN_DT))

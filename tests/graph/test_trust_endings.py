@@ -43,7 +43,8 @@ from support.graph_run import (
 )
 from support.ros_env import executable, isolated_env
 
-pytestmark = [pytest.mark.graph, pytest.mark.slow]
+# endings at wall-clock moments
+pytestmark = [pytest.mark.graph, pytest.mark.slow, pytest.mark.serial]
 
 END_STOPPED = 1  # SimStatus.END_STOPPED
 DISK = "1m"  # a tmpfs this size holds the params and logs, and fills at about 2 s of a 1 kHz run

@@ -2,21 +2,52 @@
 
 from __future__ import annotations
 
+import fcntl
 import itertools
 import os
 from pathlib import Path
 
+from rail_abs_sim.domain import LOCK_DIR, bound_domain_ports, lock_path
+
 REPO = Path(__file__).resolve().parents[2]
 INSTALL = REPO / "ros2_ws" / "install"
 
-# Fast DDS on localhost supports domain ids 0..101 (UDP port arithmetic). Spread the ids of
-# concurrent pytest sessions by pid and hand out distinct ones within a session.
+# Fast DDS on localhost supports domain ids 0..101 (UDP port arithmetic). Each pytest-xdist
+# worker hands out the ids of its own share of 1..100, skipping any that a runner has claimed
+# (its lock) or where a participant is up (its ports), so that no two graphs meet.
 _ids = itertools.count()
 
 
+def _share() -> range:
+    """This session's ids: all of 1..100, or one worker's share of them under pytest-xdist."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    index = int(worker.removeprefix("gw")) if worker.startswith("gw") else 0
+    size = 100 // max(count, 1)
+    return range(1 + index * size, 1 + (index + 1) * size)
+
+
+def _taken(domain_id: int) -> bool:
+    """Whether a runner holds the domain's lock, or a participant has bound its ports."""
+    LOCK_DIR.mkdir(mode=0o777, parents=True, exist_ok=True)
+    with lock_path(domain_id).open("a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(handle, fcntl.LOCK_UN)
+    return bool(bound_domain_ports(domain_id))
+
+
 def new_domain_id() -> int:
-    """A domain id not used before by this session (wraps after 100 graphs)."""
-    return 1 + (os.getpid() * 13 + next(_ids)) % 100
+    """A domain id of this session's share not handed out just before, and free now."""
+    share = _share()
+    start = os.getpid() * 13
+    for _ in range(len(share)):
+        domain_id = share[(start + next(_ids)) % len(share)]
+        if not _taken(domain_id):
+            return domain_id
+    raise RuntimeError(f"no free ROS domain among {share.start}-{share.stop - 1}")
 
 
 def isolated_env(domain_id: int | None = None) -> dict[str, str]:
