@@ -92,13 +92,18 @@ def test_bad_commands_are_refused_or_clamped_counted_and_recorded(tmp_path):
 def test_a_sensor_fault_reaches_the_bag_and_the_report(tmp_path):
     """The paper's run with its axle speed sensor stuck from 3 s: the plant node's AxleSpeed
     holds the reading, TruthState.sensor_fault records the fault, the report counts it. The
-    bang-bang controller acts on the truth creepage, so the stop is the paper's."""
+    bang-bang controller acts on the truth creepage, so the stop is the paper's. A second fault,
+    set after the train is at rest, is named as not reached on stderr and in the summary."""
     scenario = yaml.safe_load((SCENARIOS / "paper.yaml").read_text())
-    scenario["sensors"] = {"faults": [{"axle": 0, "kind": "stuck", "time": 3.0}]}
+    late = {"axle": 0, "kind": "zero", "time": 50.0}
+    scenario["sensors"] = {"faults": [{"axle": 0, "kind": "stuck", "time": 3.0}, late]}
     path = tmp_path / "stuck.yaml"
     path.write_text(yaml.safe_dump(scenario))
     result = run_graph(str(path), tmp_path / "run", "--dt", str(GRAPH_DT))
     assert result.returncode == 0, result.stderr + explain(tmp_path / "run")
+    missed = "sensors.faults[1] (zero, axle 0, from time 50 s): the run ended at time"
+    assert f"run_scenario: not reached, {missed}" in result.stderr
+    assert f"| not reached | {missed}" in (tmp_path / "run" / "summary.md").read_text()
     bag = read_bag(tmp_path / "run" / "bag")
     truth, sensors = bag["/rail/truth/state"], bag["/rail/sensors/axle_speed"]
     faulted = truth["header.stamp"] >= 3.0 - 1e-9

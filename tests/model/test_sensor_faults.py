@@ -7,9 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rail_abs_sim.analysis.in_process import record_run
+from rail_abs_sim.analysis.metrics import compute_metrics
 from rail_abs_sim.model.errors import ScenarioError
 from rail_abs_sim.model.plant import Plant
 from rail_abs_sim.model.scenario import scenario_document, scenario_from_mapping
+from rail_abs_sim.run_report import not_reached, summary_table
 
 from .conftest import BASE, make_scenario
 
@@ -118,3 +121,27 @@ def test_a_fault_or_failure_that_can_never_act_is_refused(fields, field):
     pattern = field.replace("[", r"\[").replace("]", r"\]") + r" = .* the run ends before it acts"
     with pytest.raises(ScenarioError, match=pattern):
         make_scenario(vehicle={"preset": "coach", "overrides": {}}, **fields)
+
+
+def test_a_fault_the_run_ended_before_is_named_in_its_summary():
+    """A train at rest before a fault's time or position, or the unit's failure: each is named
+    in the run's summary as not reached; a fault that acted is not."""
+    faults = [
+        {"axle": 0, "kind": "noise", "std": 1.0, "time": 1.0, "until": 2.0},
+        {"axle": 0, "kind": "zero", "time": 50.0},
+        {"axle": 0, "kind": "stuck", "position": 5000.0},
+    ]
+    scenario = make_scenario(
+        sensors={"faults": faults}, controller_failure={"time": 55.0}, end={"t_max": 60.0}
+    )
+    _, bag = record_run(scenario)
+    missed = not_reached(scenario, bag)
+    assert [m.split(" (")[0] for m in missed] == [
+        "sensors.faults[1]",
+        "sensors.faults[2]",
+        "controller_failure",
+    ]
+    assert "from time 50 s): the run ended at time" in missed[0]
+    assert "from position 5000 m): the run ended at position" in missed[1]
+    table = summary_table(compute_metrics(bag), scenario.name, missed)
+    assert table.count("| not reached |") == 3

@@ -6,15 +6,25 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
 
 from rail_abs_sim import sweep
+from rail_abs_sim.sweep.engine import CASE_FOLDERS
 
 from .conftest import SMALL, write_sweep
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
+
+
+def _dead_pid() -> int:
+    """The pid of a process that has exited."""
+    child = subprocess.Popen(["true"])
+    child.wait()
+    return child.pid
 
 
 def test_a_graph_sweep_equals_the_in_process_one(tmp_path):
@@ -35,7 +45,13 @@ def test_a_graph_sweep_equals_the_in_process_one(tmp_path):
 
 def test_a_failed_graph_case_keeps_its_node_logs_in_the_results_folder(tmp_path, monkeypatch):
     """A controller that exits mid-run fails its case; the case's run folder is temporary, so
-    the nodes' logs are kept under DIR/logs/<key>, and its row's error cites them there."""
+    the nodes' logs are kept under DIR/logs/<key>, and its row's error cites them there. The
+    case's folder is gone after it, and so is one that a killed worker left."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    gone = _dead_pid()
+    left = tmp_path / "tmp" / CASE_FOLDERS / f"{gone}-abc"
+    left.mkdir(parents=True)
+    (left / "case.yaml").write_text("name: left\n")
     tests = Path(__file__).resolve().parents[1]
     monkeypatch.setenv(
         "PYTHONPATH", os.pathsep.join([str(tests), os.environ.get("PYTHONPATH", "")])
@@ -46,6 +62,7 @@ def test_a_failed_graph_case_keeps_its_node_logs_in_the_results_folder(tmp_path,
     (error,), (key,) = result.frame["error"], result.frame["key"]
     folder = tmp_path / "out" / "logs" / key
     assert error.startswith("run_scenario exit 3: ") and f"logs in {folder}" in error, error
-    assert "sweep-case-" not in error  # no folder that is gone
+    assert CASE_FOLDERS not in error  # no folder that is gone
+    assert list((tmp_path / "tmp" / CASE_FOLDERS).iterdir()) == []
     assert {p.name for p in folder.iterdir()} >= {"controller.log", "plant.log", "recorder.log"}
     assert "running 'paper'" in (folder / "plant.log").read_text()

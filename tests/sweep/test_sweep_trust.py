@@ -46,6 +46,22 @@ def test_a_bad_cluster_timeout_is_bad_input(tmp_path, capsys, monkeypatch, value
     assert f"RAIL_ABS_CLUSTER_TIMEOUT = {value!r} is invalid" in capsys.readouterr().err
 
 
+def test_a_metric_no_row_holds_is_bad_input_with_the_nearest_names(tmp_path, capsys):
+    spec = write_sweep(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert sweep_cli.main([str(spec), "--out", str(out), "--metric", "stoping_distance"]) == 2
+    error = capsys.readouterr().err
+    assert "--metric = 'stoping_distance' is invalid" in error
+    assert "the nearest: stopping_distance" in error
+    assert not out.exists()
+    # a metric of another axle than the paper's one, and one of the coach's four
+    with pytest.raises(SweepError, match="slide_time_max_axle_0"):
+        sweep.run_spec(spec, metric="slide_time_max_axle_3")
+    coach = write_sweep(tmp_path, {**SMALL, "base": "coach_emergency_160.yaml"}, "coach.yaml")
+    argv = [str(coach), "--print-case", "0", "--metric", "slide_time_max_axle_3"]
+    assert sweep_cli.main(argv) == 0
+
+
 DAMAGES = ["{}", '{"stopping_distance": 1.0}', "[1, 2]", '"hello"', "42", "{cut sho"]
 
 

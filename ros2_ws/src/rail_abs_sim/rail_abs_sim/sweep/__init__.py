@@ -18,7 +18,7 @@ from rail_abs_sim.sweep.cluster import ClusterLostError
 from rail_abs_sim.sweep.engine import GRAPH, IN_PROCESS, CaseStore, execute, stored_rows
 from rail_abs_sim.sweep.engine import Progress as Progress
 from rail_abs_sim.sweep.output import write_text
-from rail_abs_sim.sweep.report import heat_map, summary, table, write_tables
+from rail_abs_sim.sweep.report import heat_map, metric_error, summary, table, write_tables
 from rail_abs_sim.sweep.spec import Case, SweepError, SweepSpec, load_sweep
 
 __all__ = [
@@ -64,6 +64,8 @@ def run_spec(
 ) -> SweepResult:
     """run(), with the count of cases computed now and the files written."""
     spec = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
+    if error := metric_error(spec, metric):
+        raise SweepError("metric", metric, error)
     folder = None if out is None else Path(out)
     store = CaseStore(folder)
     job = GRAPH if graph else IN_PROCESS

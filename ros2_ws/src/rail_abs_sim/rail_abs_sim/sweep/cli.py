@@ -23,6 +23,7 @@ import yaml
 from rail_abs_sim.sweep import ClusterLostError, SweepError, load_sweep, run_spec
 from rail_abs_sim.sweep.cluster import cluster_timeout, scheduler_address_error
 from rail_abs_sim.sweep.output import ResultsWriteError, output_folder_error
+from rail_abs_sim.sweep.report import metric_error
 from rail_abs_sim.sweep.spec import MAX_CASES
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_WRITE_FAILED, EXIT_CLUSTER_LOST = 0, 2, 3, 4
@@ -78,6 +79,8 @@ def _main(argv: Sequence[str] | None) -> int:
             raise SweepError("--max-cases", args.max_cases, "an integer >= 1")
         spec = load_sweep(args.spec, args.max_cases)
         _check(args, len(spec.cases))
+        if error := metric_error(spec, args.metric):
+            raise SweepError("--metric", args.metric, error)
     except (SweepError, ValueError) as err:
         print(f"sweep: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -15,6 +15,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import signal
 import time
 import traceback
@@ -84,7 +85,6 @@ def run_case_graph(
     included, and extra's."""
     import subprocess  # noqa: PLC0415
     import sys  # noqa: PLC0415
-    import tempfile  # noqa: PLC0415
 
     import yaml  # noqa: PLC0415
 
@@ -92,8 +92,8 @@ def run_case_graph(
     from rail_abs_sim.bag import read_bag  # noqa: PLC0415
 
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="sweep-case-") as tmp:
-        path, run = Path(tmp) / "case.yaml", Path(tmp) / "run"
+    with case_folder() as tmp:
+        path, run = tmp / "case.yaml", tmp / "run"
         path.write_text(yaml.safe_dump(dict(document), sort_keys=False))
         argv = [sys.executable, "-m", "rail_abs_sim.runner", str(path), "--out", str(run),
                 "--quiet", "--allow-fallback", *runner_args]  # fmt: skip
@@ -114,6 +114,39 @@ def run_case_graph(
     code = report.value("end_reason")
     reason = {1: "stopped", 2: "time_limit", 4: "distance"}.get(int(code or 0), f"end {code}")
     return {**metrics, "end_reason": reason, "error": "", "wall_time": time.perf_counter() - start}
+
+
+CASE_FOLDERS = "rail-abs-cases"  # under the temporary folder: <pid of the process>-<random>
+
+
+@contextlib.contextmanager
+def case_folder() -> Iterator[Path]:
+    """A graph case's folder for the block, removed after it. The folders that processes now
+    gone left (a worker killed mid-case) are removed first."""
+    import shutil  # noqa: PLC0415
+    import tempfile  # noqa: PLC0415
+
+    base = Path(tempfile.gettempdir()) / CASE_FOLDERS
+    base.mkdir(exist_ok=True)
+    for left in base.iterdir():
+        owner = left.name.split("-")[0]
+        if owner.isdigit() and not _alive(int(owner)):
+            shutil.rmtree(left, ignore_errors=True)
+    folder = Path(tempfile.mkdtemp(prefix=f"{os.getpid()}-", dir=base))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 LOGS = "_logs"  # a failed graph case's node logs ({node: text}): kept by the client, not a column

@@ -3,6 +3,7 @@ heat maps of a metric over two factors, one panel per controller."""
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,11 +12,31 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rail_abs_sim.analysis.metrics import metric_names
 from rail_abs_sim.sweep.output import write_whole
 from rail_abs_sim.sweep.spec import SweepSpec, factor_label
 
 WORST = 10  # worst cases listed in the summary
 KEY_METRICS = ("stopping_distance", "wheel_lock_time_total", "air_consumption", "max_slip")
+
+
+def metric_error(spec: SweepSpec, metric: str) -> str | None:
+    """What is allowed, where metric is no number the sweep's rows hold (a metric of runs of
+    its vehicles, or wall_time)."""
+    names = (*metric_names(_most_axles(spec)), "wall_time")
+    if metric in names:
+        return None
+    near = difflib.get_close_matches(metric, names, n=3)
+    hint = f"; the nearest: {', '.join(near)}" if near else ""
+    return f"a metric of the run, such as {', '.join(KEY_METRICS)} (docs/analysis.md){hint}"
+
+
+def _most_axles(spec: SweepSpec) -> int:
+    """The most axles of a vehicle the sweep runs: the first case's, or, where factors set the
+    vehicle, every case's."""
+    sets_vehicle = any(path.split(".")[0] == "vehicle" for path in spec.factors)
+    cases = spec.cases if sets_vehicle else spec.cases[:1]
+    return max((case.scenario().params.n_axles for case in cases), default=1)
 
 
 def table(spec: SweepSpec, rows: Sequence[dict[str, Any]]) -> pd.DataFrame:

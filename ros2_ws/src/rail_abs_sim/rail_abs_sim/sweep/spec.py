@@ -18,8 +18,8 @@ is a plain scenario document (Case.document), runnable alone with run_scenario.
 
 from __future__ import annotations
 
+import collections
 import copy
-import itertools
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -77,7 +77,7 @@ class SweepSpec:
     path: Path  # the sweep file
     factors: Mapping[str, tuple[Any, ...]]  # path: its values
     controllers: tuple[str, ...]
-    cases: tuple[Case, ...]
+    cases: Sequence[Case]  # Cases, made when asked for; or a tuple
 
 
 TOP_KEYS = ("name", "description", "base", "factors", "design", "controllers", "seeds")
@@ -110,11 +110,8 @@ def sweep_from_mapping(data: object, path: Path, max_cases: int = MAX_CASES) -> 
     seeds = _seeds(data.get("seeds"))
     grid = _design(data.get("design", "full"), tuple(factors.values()), max_cases)
     _check_count(len(controllers) * len(seeds) * len(grid), max_cases, grid, controllers, seeds)
-    combos = itertools.product(controllers, seeds, grid)
-    cases = tuple(
-        _case(i, base, dict(zip(factors, values, strict=True)), controller, seed)
-        for i, (controller, seed, values) in enumerate(combos)
-    )
+    cases = Cases(base, tuple(factors), controllers, seeds, grid)
+    cases.check()
     names = tuple(c["name"] for c in controllers)
     return SweepSpec(name, path, factors, names, cases)
 
@@ -254,6 +251,41 @@ class Grid(Sequence[tuple[Any, ...]]):
             index, at = divmod(index, len(values))
             combination.append(values[at])
         return tuple(reversed(combination))
+
+
+class Cases(Sequence[Case]):
+    """Every case of a sweep (the controllers, then the seeds, then the grid, the last fastest),
+    each made from the base when asked for: the cases' documents are never held together."""
+
+    def __init__(
+        self,
+        base: Mapping[str, Any],
+        paths: tuple[str, ...],
+        controllers: Sequence[Mapping[str, Any]],
+        seeds: Sequence[int | None],
+        grid: Grid,
+    ) -> None:
+        self.base, self.paths, self.grid = base, paths, grid
+        self.controllers, self.seeds = tuple(controllers), tuple(seeds)
+
+    def __len__(self) -> int:
+        return len(self.controllers) * len(self.seeds) * len(self.grid)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"case {i} of {len(self)}")
+        i %= len(self)
+        rest, at_grid = divmod(i, len(self.grid))
+        at_controller, at_seed = divmod(rest, len(self.seeds))
+        factors = dict(zip(self.paths, self.grid[at_grid], strict=True))
+        controller, seed = self.controllers[at_controller], self.seeds[at_seed]
+        return _case(i, self.base, factors, controller, seed)
+
+    def check(self) -> None:
+        """Make every case once: one that is no valid scenario raises its SweepError now."""
+        collections.deque(self, maxlen=0)  # each made, and dropped
 
 
 def _design(value: object, values: tuple[tuple[Any, ...], ...], max_cases: int) -> Grid:

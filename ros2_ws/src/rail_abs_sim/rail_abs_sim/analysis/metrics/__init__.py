@@ -14,6 +14,7 @@ Slip of an axle: the larger of its left and right resultant creepage (TruthState
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 from ...bag.reader import BagData
 from ..errors import MissingInputError
@@ -75,6 +76,7 @@ __all__ = [
     "compute_metrics",
     "demand_in_force",
     "messages_lost",
+    "metric_names",
     "reported_threshold",
     "stamps",
 ]
@@ -96,6 +98,12 @@ def compute_metrics(bag: BagData, params: MetricParams | None = None) -> Metrics
         supervision_events=context.supervision_or_empty(),
         params=params,
     )
+
+
+def metric_names(axles: int) -> tuple[str, ...]:
+    """The name of every metric that compute_metrics gives a run of a vehicle of axles axles."""
+    context = Context(BagData(path=Path(), series={}), MetricParams(), axles=axles)
+    return tuple(m.name for group in METRIC_GROUPS for m in group(context))
 
 
 METRIC_GROUPS: tuple[Callable[[Context], list[Metric]], ...] = (

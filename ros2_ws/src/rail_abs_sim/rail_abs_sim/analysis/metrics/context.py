@@ -28,9 +28,10 @@ from .records import (
 class Context:
     """Lazily derived quantities shared by the metric groups."""
 
-    def __init__(self, bag: BagData, params: MetricParams) -> None:
+    def __init__(self, bag: BagData, params: MetricParams, axles: int | None = None) -> None:
         self.bag = bag
         self.params = params
+        self.axles = axles  # None: as many as the truth state has
         self._cache: dict[str, Any] = {}
 
     def topic(self, name: str) -> TopicSeries:

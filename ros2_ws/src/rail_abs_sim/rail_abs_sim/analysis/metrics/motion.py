@@ -127,6 +127,8 @@ def axle_available_adhesion(truth: TopicSeries) -> np.ndarray:
 
 def _axle_count(c: Context) -> int:
     """Axles in the truth state; 1 where the bag has none (its metric then says why)."""
+    if c.axles is not None:
+        return c.axles
     try:
         truth = c.topic(TRUTH)
     except MissingInputError:
