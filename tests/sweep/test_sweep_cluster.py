@@ -19,6 +19,7 @@ import pandas as pd
 import pytest
 
 from rail_abs_sim import sweep
+from support.ros_env import executable
 
 from .conftest import SMALL, write_sweep
 
@@ -153,8 +154,8 @@ def test_an_interrupted_sweep_keeps_its_cases_and_its_rerun_computes_the_rest(tm
     os.killpg(run.pid, signal.SIGINT)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, err
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    assert err.strip().splitlines()[-1] == "sweep: interrupted; the finished cases are kept"
+    # one line: no worker's traceback, nor its warning on the running cases the client cancels
+    assert err.strip().splitlines() == ["sweep: interrupted; the finished cases are kept"], err
     kept = len(list((out / "cases").glob("*.json")))
     assert 4 <= kept < 16, kept
     again = subprocess.run(
@@ -181,9 +182,10 @@ def test_a_dead_scheduler_stores_no_case_and_the_rerun_completes_the_table(tmp_p
     finally:
         cluster.stop()
     assert run.returncode == 4, err
-    assert err.strip().splitlines()[-1].startswith("sweep: the cluster did not run"), err
     stored = [json.loads(p.read_text())["row"] for p in (out / "cases").glob("*.json")]
     assert 2 <= len(stored) < 16, len(stored)
+    (line,) = err.strip().splitlines()  # one sentence, none of the client's reconnect lines
+    assert line.startswith(f"sweep: the cluster did not run {16 - len(stored)} of 16 runs"), err
     assert not any(s.get("error") for s in stored), stored
     (tmp_path / "second").mkdir()
     cluster = LocalDask(tmp_path / "second", workers=2)
@@ -278,3 +280,24 @@ def wait_for_port(port: int) -> None:
                 return
         time.sleep(0.05)
     raise AssertionError(f"nothing listens on port {port}")
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("delay", [0.3, 0.7, 1.2])
+def test_ctrl_c_while_the_tool_starts_is_one_line_and_exit_130(tmp_path, delay):
+    """SIGINT to the installed console script while it still imports (pandas, Dask) or starts
+    its cluster: one line and exit 130."""
+    spec = write_sweep(tmp_path, BIGGER)
+    out = tmp_path / "out"
+    run = subprocess.Popen(
+        [str(executable("rail_abs_sim", "sweep")), str(spec), "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    time.sleep(delay)
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 130, err
+    assert err.strip().splitlines() in (
+        ["sweep: interrupted while starting; nothing ran"],
+        ["sweep: interrupted; the finished cases are kept"],
+    ), err

@@ -99,8 +99,8 @@ setup(
             "report = rail_abs_sim.analysis.cli:report_main",
             "compare = rail_abs_sim.analysis.cli:compare_main",
             "reindex = rail_abs_sim.bag.reindex:main",
-            "sweep = rail_abs_sim.sweep.cli:main",
-            "wsp_test = rail_abs_sim.wsp_test.cli:main",
+            "sweep = rail_abs_sim.entry:sweep",
+            "wsp_test = rail_abs_sim.entry:wsp_test",
         ],
     },
 )

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import logging
 import math
 import os
 import time
+from asyncio import CancelledError
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
@@ -107,8 +109,10 @@ def on_dask(
         finally:
             with contextlib.suppress(CommClosedError, OSError):  # a scheduler that is gone
                 client.cancel(futures)
-    if lost:
-        raise ClusterLostError(len(lost), len(futures), lost[0])
+        if lost:  # while the client is open: _client then holds back its reconnect lines
+            gone = client.status != "running"
+            reason = f"the scheduler is gone: {lost[0]}" if gone else lost[0]
+            raise ClusterLostError(len(lost), len(futures), reason)
 
 
 @contextlib.contextmanager
@@ -131,8 +135,36 @@ def _client(address: str, runs: int) -> Iterator[Any]:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError) as err:
         raise ClusterLostError(runs, runs, f"{unanswered}: {err}") from None
-    with client:
-        yield client
+    log, held = logging.getLogger("distributed.client"), _Reconnects()
+    log.addFilter(held)
+    try:
+        with client:
+            yield client
+    except ClusterLostError:
+        raise  # its one sentence says what the client's reconnect lines would
+    else:
+        log.removeFilter(held)
+        for record in held.records:
+            log.handle(record)
+    finally:
+        log.removeFilter(held)
+
+
+class _Reconnects(logging.Filter):
+    """The client's lines about reconnecting to a scheduler that is gone (and the traceback of
+    that reconnect, cancelled as the client closes), held back: where the run ends with
+    ClusterLostError, its sentence says the same once."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.records: list[logging.LogRecord] = []
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        error = record.exc_info[1] if record.exc_info else None
+        if "reconnect" not in record.getMessage() and not isinstance(error, CancelledError):
+            return True
+        self.records.append(record)
+        return False
 
 
 def probe_scheduler(address: str, timeout: float) -> dict[str, Any]:
@@ -172,7 +204,7 @@ def _watched(client: Any, futures: Sequence[Any]) -> Iterator[Any]:
     next_look = time.monotonic() + WATCH_PERIOD
     while not completed.is_empty():
         batch = completed.next_batch(block=False)
-        done += len(batch)
+        done += sum(future.status == "finished" for future in batch)  # not a cancelled one
         yield from batch
         if time.monotonic() >= next_look:
             _look(client, total - done, total, cluster_timeout())
