@@ -94,7 +94,7 @@ setup(
             "recorder = rail_abs_sim.entry:recorder",
             "player = rail_abs_sim.entry:player",
             "live_view = rail_abs_sim.entry:live_view",
-            "run_scenario = rail_abs_sim.runner:main",
+            "run_scenario = rail_abs_sim.runner:console_main",
             "replay_bag = rail_abs_sim.replay:replay_main",
             "report = rail_abs_sim.analysis.cli:report_main",
             "compare = rail_abs_sim.analysis.cli:compare_main",

@@ -20,10 +20,12 @@ claimed the domain and every node is there, sends the domain id on their stdin (
 from __future__ import annotations
 
 import importlib
+import logging
 import os
 import signal
 import sys
 from collections.abc import Callable
+from typing import NoReturn
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 START_GATE = "RAIL_ABS_START_GATE"  # set by the runner: wait for the domain id on stdin
@@ -47,8 +49,12 @@ def pass_gate() -> bool:
     return True
 
 
-def start(module: str, function: str = "main") -> Callable[[], int]:
-    """A console-script callable that imports module and returns module.function()."""
+def start(
+    module: str, function: str = "main", prepare: Callable[[], None] | None = None
+) -> Callable[[], int]:
+    """A console-script callable that imports module and returns module.function(). prepare:
+    what the node can do before it knows its domain and its parameters, run before the start
+    gate, while the runner claims the domain and the other nodes import."""
 
     def entry() -> int:
         try:
@@ -56,6 +62,8 @@ def start(module: str, function: str = "main") -> Callable[[], int]:
                 signal.signal(sig, _interrupt)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a pending one comes now
             main = getattr(importlib.import_module(module), function)
+            if prepare is not None:
+                prepare()
             if os.environ.get(START_GATE) and not pass_gate():
                 print("not started: the runner gave no ROS domain", file=sys.stderr, flush=True)
                 return 0
@@ -63,12 +71,23 @@ def start(module: str, function: str = "main") -> Callable[[], int]:
             print("interrupted while starting", file=sys.stderr, flush=True)
             return 0
         try:
-            return int(main())
+            code = int(main())
         except KeyboardInterrupt:  # before run_node has its own handlers (rclpy.init)
             print("interrupted while starting", file=sys.stderr, flush=True)
-            return 0
+            code = 0
+        exit_now(code)
 
     return entry
+
+
+def exit_now(code: int) -> NoReturn:
+    """End a node's process once its main has shut everything down (rclpy, its files): at
+    once, without the interpreter's finalization of numba, numpy and rclpy's modules, which
+    took a quarter of a second of a stop in which the runner waits for each node in turn."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 controller_host = start("rail_abs_controller.host")

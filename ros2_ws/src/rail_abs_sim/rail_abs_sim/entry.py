@@ -35,7 +35,13 @@ def tool(prog: str, module: str) -> Callable[[], int]:
     return entry
 
 
-plant = start("rail_abs_sim.nodes.plant")
+def _load_kernel() -> None:
+    from rail_abs_sim.model.kernel_warm import load  # noqa: PLC0415
+
+    load()
+
+
+plant = start("rail_abs_sim.nodes.plant", prepare=_load_kernel)
 driver = start("rail_abs_sim.nodes.driver")
 recorder = start("rail_abs_sim.nodes.recorder")
 player = start("rail_abs_sim.nodes.player")

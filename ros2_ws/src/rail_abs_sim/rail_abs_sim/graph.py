@@ -311,11 +311,11 @@ class Graph:
         discovery callback that waits for a lock (seen with gdb; the node then needed SIGKILL)."""
         chosen = [self.node(n) for n in names] if names is not None else list(self.nodes)
         codes = {}
-        for node in chosen:
+        for i, node in enumerate(chosen):
             running = node.returncode is None
             node.interrupt()
             codes[node.name] = node.stopped()
-            if running:
+            if running and any(later.returncode is None for later in chosen[i + 1 :]):
                 time.sleep(DEPARTURE_TIME)
         return codes
 

@@ -39,9 +39,11 @@ import sys
 import threading
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from rail_abs_controller import plugin_loader
 from rail_abs_controller.api import check_truth_access
+from rail_abs_controller.entry import exit_now
 from rail_abs_controller.errors import ControllerError
 from rail_abs_controller.host import check_plugin
 from rail_abs_sim.domain import DomainError
@@ -538,5 +540,11 @@ def bag_state(bag: Path) -> str:
     )
 
 
+def console_main() -> NoReturn:
+    """run_scenario's console script: main(), and the process ends at once after it, its nodes
+    stopped and its files closed (rail_abs_controller.entry.exit_now)."""
+    exit_now(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

@@ -21,7 +21,7 @@ from rail_abs_sim.model.dynamics import rhs
 from rail_abs_sim.model.kernel.jit import cache_dir
 from rail_abs_sim.model.oracle import OracleParams
 from rail_abs_sim.model.plant import Plant
-from rail_abs_sim.model.scenario import load_scenario, scenario_dir
+from rail_abs_sim.model.scenario import load_scenario, scenario_dir, scenario_from_mapping
 
 
 def warm(folder: Path) -> float:
@@ -45,6 +45,24 @@ def warm(folder: Path) -> float:
         plant.axle_values()
         rhs(0.0, plant.state_vector(), np.zeros(plant.n_axles), plant.context)
     return time.perf_counter() - t0
+
+
+# the least scenario that steps a plant: the paper's wheelset on a straight, braking
+LOAD_SCENARIO = {
+    "name": "kernel",
+    "track": {"segments": [{"kind": "straight", "length": 100.0}]},
+    "initial": {"speed": 10.0},
+    "driver": {"p_full_service": 3.0e5, "p_emergency": 4.0e5,
+               "steps": [{"time": 0.0, "demand": 1.0, "emergency": False}]},
+}  # fmt: skip
+
+
+def load() -> None:
+    """What a process about to step a plant of any scenario can do before it has read its own:
+    import numba and load the kernel's compiled code from the cache (0.4 s and 0.3 s here), by
+    a step of LOAD_SCENARIO's plant, which is then dropped. The functions that only another
+    vehicle calls load at their first call."""
+    Plant.from_scenario(scenario_from_mapping(LOAD_SCENARIO)).step([0.0])
 
 
 def remove_stale() -> None:
