@@ -33,8 +33,8 @@ def main() -> int:
             ["bash", ".ci/run"], cwd=clone, capture_output=True, text=True, check=False
         )
         wall = time.perf_counter() - start
-    found = PYTEST_TIME.findall(run.stdout)
-    pytest_wall = float(found[0]) if found else float("nan")
+    found = PYTEST_TIME.findall(run.stdout)  # the parallel tier's, then the serial one's
+    pytest_wall = sum(float(f) for f in found) if found else float("nan")
     minutes = wall / 60.0
     print(f".ci/run on a fresh clone: {minutes:.1f} min (exit {run.returncode}); pytest "
           f"{pytest_wall / 60.0:.1f} min; goal <= {GOAL_MINUTES:g} min: "
@@ -43,7 +43,8 @@ def main() -> int:
     figures.add(".ci/run on a fresh clone: set-up from nothing, lint, types, every tier",
                 f"{minutes:.1f} min (exit {run.returncode})", f"<= {GOAL_MINUTES:g} min",
                 minutes <= GOAL_MINUTES and run.returncode == 0)  # fmt: skip
-    figures.add("... of which pytest", f"{pytest_wall / 60.0:.1f} min")
+    figures.add(f"... of which pytest ({len(found)} runs: in parallel, then the serial tests)",
+                f"{pytest_wall / 60.0:.1f} min")  # fmt: skip
     figures.write(args.json)
     if run.returncode != 0:
         print(run.stdout[-3000:] + run.stderr[-3000:], file=sys.stderr)
