@@ -1,4 +1,4 @@
-"""The analysis for any controller (issue 14).
+"""The analysis for any controller.
 
 Vent cycles and vent time are counted from the valve command the plant applied (BrakeStatus),
 by the supervision's own rule (below vent_fraction x demand), not from the controller's

@@ -193,7 +193,7 @@ def test_killed_recorder_no_metadata_and_cut_mcap(
     )
 
 
-NEWER_TRUTH_FIELDS = (  # issue 15's, and issue 16's sensor_fault
+NEWER_TRUTH_FIELDS = (  # the flange and load fields, and sensor_fault
     "sensor_fault",
     "wheel_load_left",
     "wheel_load_right",
@@ -213,8 +213,8 @@ def _field_name(line: str) -> str | None:
 
 @pytest.mark.parametrize("cut", [False, True])
 def test_reads_a_bag_recorded_before_the_flange_fields(tmp_path: Path, cut: bool) -> None:
-    """A bag whose TruthState schema predates issue 15 (no wheel loads, flange forces, Y/Q or
-    Nadal limit), whole or cut before its summary: the reader decodes it with its embedded
+    """A bag whose TruthState schema predates the flange fields (no wheel loads, flange forces,
+    Y/Q or Nadal limit), whole or cut before its summary: the reader decodes it with its embedded
     schema (the scan of a cut file registered the project's types first, and refused the older
     definition), and the analysis reports the new metrics as missing, with the reason."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: PLC0415
@@ -236,7 +236,7 @@ def test_reads_a_bag_recorded_before_the_flange_fields(tmp_path: Path, cut: bool
     path = tmp_path / "old_0.mcap"
     with path.open("wb") as stream:
         writer = Writer(stream, use_chunking=not cut)
-        writer.start(profile="ros2", library="rail-abs before issue 15")
+        writer.start(profile="ros2", library="rail-abs, TruthState without the flange fields")
         schema = writer.register_schema(msgtype, "ros2msg", old.encode())
         channel = writer.register_channel("/rail/truth/state", "cdr", schema, {})
         for k in range(20):

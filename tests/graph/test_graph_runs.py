@@ -48,8 +48,8 @@ CUTOUT = 1.0  # the paper scenario's cut-out speed (m/s)
 # Stated overshoot allowance (-): the valve acts after a 20 ms dead time and a 0.1 s vent lag, and
 # the slip keeps rising meanwhile; at low speed the same wheel deceleration is a larger slip, so
 # the overshoot grows towards the cut-out speed (0.03 at 15 m/s, 0.06 near 1.2 m/s at 100 Hz).
-# Issue 15's spin moment on the wheel's spin (docs/model.md section 6) brakes the wheel a little
-# more: the worst overshoot moved from 0.0598 to 0.0618 (at 1.5 m/s; the same in process).
+# The spin moment on the wheel's spin (docs/model.md section 6) brakes the wheel a little more:
+# the worst overshoot is 0.0618 (at 1.5 m/s; the same in process), 0.0598 without it.
 SLIP_MARGIN = 0.065
 TIMED_TOPICS = {"/rail/sim/timing"}  # wall-clock measurements: differ between runs by design
 
@@ -351,7 +351,7 @@ def test_no_node_outlives_a_killed_runner(tmp_path):
     pids = json.loads((out / "pids.json").read_text())
     runner.kill()  # SIGKILL: the runner can do nothing; the kernel tells the nodes
     runner.wait(timeout=20)
-    # a node stuck in its teardown ends itself after STOP_GRACE (a CI run once had one left)
+    # a node stuck in its teardown ends itself after STOP_GRACE (one was seen left behind)
     deadline = time.monotonic() + STOP_GRACE + 10.0
     alive = dict(pids)
     while alive and time.monotonic() < deadline:

@@ -1,5 +1,5 @@
 """Hostile controller plugins through the graph: every fault is in the bag, the stop ends on the
-driver's demand, and run_scenario's exit says so (issue 13: items 2, 3, 12, 13)."""
+driver's demand, and run_scenario's exit says so."""
 
 from __future__ import annotations
 

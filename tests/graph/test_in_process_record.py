@@ -1,4 +1,4 @@
-"""Issue 17: an in-process run recorded as the graph records it (analysis.in_process) gives
+"""An in-process run recorded as the graph records it (analysis.in_process) gives
 every metric of the graph's bag, by the same definitions, within 0.1 % (the sweeps' rows rest
 on it); only the wall-clock latencies, which a process does not have, are absent."""
 

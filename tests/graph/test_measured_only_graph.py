@@ -1,4 +1,4 @@
-"""Issue 16 through the ROS graph: rule_based measured-only on the coach (truth_inputs false:
+"""Through the ROS graph: rule_based measured-only on the coach (truth_inputs false:
 the host never subscribes to the truth state), with sensor faults and with the contaminated
 rail the wheels clean."""
 

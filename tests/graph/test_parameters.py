@@ -1,4 +1,4 @@
-"""Controller parameters (issue 14): `run_scenario --param KEY=VALUE` sets a plugin parameter,
+"""Controller parameters: `run_scenario --param KEY=VALUE` sets a plugin parameter,
 checked before anything starts, and a parameter set at run time (`ros2 param set`) is refused,
 since every node reads its parameters once, at start (rail_abs_controller.ros.READ_ONLY)."""
 

@@ -1,4 +1,4 @@
-"""QoS per topic (issue 14): one table (rail_abs_controller.ros.TOPIC_QOS) that the nodes use and
+"""QoS per topic: one table (rail_abs_controller.ros.TOPIC_QOS) that the nodes use and
 the README shows, and the brake demand latched, so that a subscriber that joins after the
 demand was sent still gets it."""
 

@@ -1,4 +1,4 @@
-"""use_sim_time (issue 14): with `run_scenario --use-sim-time` every node but the plant, the
+"""use_sim_time: with `run_scenario --use-sim-time` every node but the plant, the
 clock's source, has its ROS clock follow /clock; without it, the system clock. Each node says its
 ROS clock as it stops (rail_abs_controller.ros.clock_report), in its log."""
 

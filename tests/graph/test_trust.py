@@ -1,4 +1,4 @@
-"""Trust in a run (issue 13), through the real graph: one run per ROS domain, no cross-talk,
+"""Trust in a run, through the real graph: one run per ROS domain, no cross-talk,
 foreign publishers fail the run, and bad input (run_scenario's --dt and --out, replay_bag's bag
 and --rate, the controller host's parameters) is refused with exit 2 before anything starts.
 

@@ -1,4 +1,4 @@
-"""Every way a run ends, through the real graph (issue 13): the exit status, the bag, and the
+"""Every way a run ends, through the real graph: the exit status, the bag, and the
 message loss the analysis reports, which is 0 or honestly unknown (a Metric with a reason), never
 negative. Also a full disk, a SIGKILLed recorder and `reindex`, and kills and signals while the
 nodes start or after the run is over.

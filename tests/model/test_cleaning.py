@@ -1,4 +1,4 @@
-"""Issue 16: contaminated rail that the wheels clean (contamination.py, docs/model.md section
+"""Contaminated rail that the wheels clean (contamination.py, docs/model.md section
 4.2): the law for one cell by hand, a sliding wheel's cells against a hand sum, the scenario
 forms, the axles' order on the coach and the convergence with cell size."""
 

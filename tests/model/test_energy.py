@@ -1,4 +1,4 @@
-"""Issue 15: a coasting run's mechanical energy never rises (docs/model.md section 6, "Energy").
+"""A coasting run's mechanical energy never rises (docs/model.md section 6, "Energy").
 
 Before the fix, the paper's wheelset coasting in its 300 m curve gained 462 J in 20 s (V from
 22.2222 to 22.2336 m/s), in every step: the creep yaw moment's power at the track frame's turn

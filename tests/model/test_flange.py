@@ -1,4 +1,4 @@
-"""Issue 15: the wheel load split's suspension roll moment, flange contact, Y/Q and Nadal's
+"""The wheel load split's suspension roll moment, flange contact, Y/Q and Nadal's
 limit, each against a hand calculation (docs/model.md sections 5 and 5.3)."""
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ def _forces(p, y, y_dot=0.0, psi=0.0, V=10.0, radius=None):
 
 @pytest.mark.parametrize("name", ["paper", "coach"])
 def test_the_suspension_force_rolls_the_wheelset_at_axle_height(name):
-    """Issue 15: the split omitted the roll moment of k_y y at axle height, up to 15 % of the
-    axle load. Straight track, no yaw rate: a (N_l - N_r) = r0 (-k_y y) alone."""
+    """The split holds the roll moment of k_y y at axle height, up to 15 % of the axle
+    load. Straight track, no yaw rate: a (N_l - N_r) = r0 (-k_y y) alone."""
     p = preset(name)
     y = 0.004  # inside the flange clearance
     f = _forces(p, y)

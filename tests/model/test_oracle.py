@@ -1,4 +1,4 @@
-"""Issue 18: the oracle's brake (model/oracle.py, eqs O1-O4): each law by hand, then on the
+"""The oracle's brake (model/oracle.py, eqs O1-O4): each law by hand, then on the
 coach of the shipped WSP programme: the conditioning axles hold their slip, a short patch is
 crossed at the demand."""
 

@@ -274,8 +274,8 @@ def test_load_transfer_follows_the_creep_force_not_the_gradient():
     "name", ["paper", "abs_off", "gradient_curve", "low_adhesion_patch", "coach_emergency_160"]
 )
 def test_the_reported_acceleration_never_points_forward_while_the_vehicle_slows(name):
-    """Issue 15: +3 to +5.4 m/s^2 in the last steps before rest (below V_MIN) while V still fell,
-    in the truth state and the accelerometer. Below V_MIN it is now the integrated one."""
+    """In the last steps before rest (below V_MIN), while V still falls, the truth state and the
+    accelerometer read no forward acceleration: below V_MIN it is the integrated one."""
     from rail_abs_sim.model.scenario import load_scenario  # noqa: PLC0415
     from rail_abs_sim.model.simulate import run  # noqa: PLC0415
 
@@ -289,10 +289,10 @@ def test_the_reported_acceleration_never_points_forward_while_the_vehicle_slows(
 
 
 def test_a_steady_start_is_the_force_based_equilibrium_and_stays_there():
-    """Issue 15: `initial.lateral: steady` solved the linear equilibrium with the small-creep
-    slope, though the contact is saturated at the start: paper.yaml started at 13.247 mm and
-    0.696 mrad, and psi fell to 0.03 mrad within 50 ms. The force-based equilibrium is about
-    6.86 mm and 0.435 mrad; the plant now starts there and stays."""
+    """`initial.lateral: steady` is the force-based equilibrium, the contact saturated at the
+    start (paper.yaml: about 6.86 mm and 0.435 mrad), not the linear one of the small-creep
+    slope (13.247 mm and 0.696 mrad, from which psi falls to 0.03 mrad within 50 ms): the plant
+    starts there and stays."""
     from rail_abs_sim.model.scenario import load_scenario  # noqa: PLC0415
 
     from .conftest import SCENARIOS  # noqa: PLC0415

@@ -1,4 +1,4 @@
-"""Issue 16: axle speed sensor faults from the scenario (sensors.faults; docs/model.md
+"""Axle speed sensor faults from the scenario (sensors.faults; docs/model.md
 section 9): stuck, zero (a cable break), intermittent and a noise burst, per axle, from a time
 or a position; the sensor does not flag them, TruthState.sensor_fault records them."""
 

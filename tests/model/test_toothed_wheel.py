@@ -1,4 +1,4 @@
-"""Issue 16: the toothed (phonic) wheel axle speed sensor (docs/model.md section 9, toothed.py).
+"""The toothed (phonic) wheel axle speed sensor (docs/model.md section 9, toothed.py).
 
 80 teeth and a 10 ms window (the graph's 100 Hz period): the reading is the mean speed between
 edges, stamped on a 1 us timer; its error at constant speed is bounded by the timer's

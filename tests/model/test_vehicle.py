@@ -68,7 +68,7 @@ def test_a_coasting_vehicle_moves_no_load_and_traction_moves_it_rearwards():
 
 
 def test_the_lrv_bogie_moves_far_less_load_than_one_rigid_body_over_its_wheelbase():
-    """Issue 15: the whole 20 t at 1.2 m over the 1.8 m wheelbase gave 14.8 % at 1.09 m/s^2."""
+    """Far less than the whole 20 t at 1.2 m over the 1.8 m wheelbase, 14.8 % at 1.09 m/s^2."""
     lrv = preset("lrv")
     front, rear = axle_load_changes(lrv, [-lrv.axle_mass * 1.09] * 2)
     # 15 000 kg of body through the pivot at 0.45 m, the frame at 0.5 m, wheelsets at 0.33 m
@@ -119,9 +119,9 @@ def test_the_coach_plant_loads_follow_the_structure_while_braking():
 
 
 def test_the_load_transfer_is_that_of_the_same_instants_forces_through_adhesion_switches():
-    """Issue 15: the load transfer lagged one sub-step, 12 kN spikes in the normal load where
-    the adhesion switches (gradient_curve: wet to low at t = 2 s, back at 5 s). Each axle's load
-    is now its static share plus axle_load_changes of the longitudinal forces of the same
+    """No spike in the normal load where the adhesion switches (gradient_curve: wet to low at
+    t = 2 s, back at 5 s; a load transfer one sub-step late gives 12 kN). Each axle's load is
+    its static share plus axle_load_changes of the longitudinal forces of the same
     instant (wheelset.longitudinal_force: the creep forces and, in the curve, kappa M_z)."""
     scenario = load_scenario(SCENARIOS / "gradient_curve.yaml")
     plant = Plant.from_scenario(scenario)

@@ -19,7 +19,7 @@ _ids = itertools.count()
 
 
 def _share() -> range:
-    """This session's ids: all of 1..100, or one worker's share of them under pytest-xdist."""
+    """This test process's ids: all of 1..100, or its worker's share of them (pytest-xdist)."""
     worker = os.environ.get("PYTEST_XDIST_WORKER", "")
     count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     index = int(worker.removeprefix("gw")) if worker.startswith("gw") else 0
@@ -40,7 +40,7 @@ def _taken(domain_id: int) -> bool:
 
 
 def new_domain_id() -> int:
-    """A domain id of this session's share not handed out just before, and free now."""
+    """A domain id of this process's share not handed out just before, and free now."""
     share = _share()
     start = os.getpid() * 13
     for _ in range(len(share)):

@@ -1,4 +1,4 @@
-"""Issue 17: --graph runs each case through the ROS node graph (run_scenario, a domain of its
+"""`--graph` runs each case through the ROS node graph (run_scenario, a domain of its
 own) on the Dask workers: the contract check of a subset. Its rows equal the in-process ones
 within 0.1 %, and carry the wall-clock metrics an in-process run has not."""
 

@@ -1,4 +1,4 @@
-"""Issue 18: the shipped battery, in process on the embedded Dask cluster, for rule_based
+"""The shipped battery, in process on the embedded Dask cluster, for rule_based
 (measured only), bang_bang (with the truth) and WSP off; each scored against the reference, the
 shortest stop of the oracle's strategies, whose runs the three batteries share."""
 

@@ -1,4 +1,4 @@
-"""Issue 18: a scorecard's figures for one case equal `report` on that case's bag through the
+"""A scorecard's figures for one case equal `report` on that case's bag through the
 ROS node graph, within 0.1 %."""
 
 from __future__ import annotations

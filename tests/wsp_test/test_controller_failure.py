@@ -1,4 +1,4 @@
-"""Issue 18: a scenario's controller_failure: the unit fails at a time and its fail-safe, the
+"""A scenario's controller_failure: the unit fails at a time and its fail-safe, the
 driver's demand on every axle, brakes from then on; recorded as AbsStatus.FAULT_FAILED in
 process and through the graph, and measured as controller_fault_time."""
 

@@ -1,4 +1,4 @@
-"""Issue 18: a controller written as a plain rclpy node outside the project's packages, which
+"""A controller written as a plain rclpy node outside the project's packages, which
 speaks only the topics of the contract (docs/controllers.md section 6), scored by
 `wsp_test --controller-node ... --graph`."""
 

@@ -1,4 +1,4 @@
-"""Issue 18: programme files are validated whole, every case's scenario built, before any run;
+"""Programme files are validated whole, every case's scenario built, before any run;
 a bad one is refused with the field named (exit 2, no traceback)."""
 
 from __future__ import annotations

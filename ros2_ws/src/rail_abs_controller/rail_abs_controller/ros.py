@@ -181,8 +181,8 @@ def stop_within(seconds: float, dumps: TextIO) -> None:
     process with status 1, even where the main thread is stuck in C code holding the GIL.
 
     A node whose runner was killed gets SIGINT from the kernel (setpriv --pdeathsig), and has
-    no runner left to kill it if its teardown hangs in rclpy or DDS: a CI run found such a
-    controller alive 30 s after its runner had died, its output no longer read."""
+    no runner left to kill it if its teardown hangs in rclpy or DDS (such a controller was seen
+    alive 30 s after its runner had died, its output no longer read)."""
     faulthandler.dump_traceback_later(seconds, exit=True, file=dumps)
 
 
