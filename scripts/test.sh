@@ -8,6 +8,9 @@ bash scripts/setup.sh
 source env.sh
 ruff check .
 mypy --no-incremental --no-error-summary ros2_ws/src/rail_abs_controller/rail_abs_controller ros2_ws/src/rail_abs_sim/rail_abs_sim bench
+# the manual: its generated reference current, and the site built with every link checked
+python scripts/docs_reference.py --check
+NO_MKDOCS_2_WARNING=1 mkdocs build --strict --quiet --site-dir "$(mktemp -d)"
 # Two test processes (pytest-xdist; each module on one, which builds its fixtures once), each
 # graph on a ROS domain of its own. Then, alone, the tests that act at a wall-clock moment of a
 # run, which another test's load would shift. Exit 5: the arguments select nothing of a tier.

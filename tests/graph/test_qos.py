@@ -1,18 +1,18 @@
-"""QoS per topic: one table (rail_abs_controller.ros.TOPIC_QOS) that the nodes use and
-the README shows, and the brake demand latched, so that a subscriber that joins after the
-demand was sent still gets it."""
+"""QoS per topic: one table (rail_abs_controller.ros.TOPIC_QOS) that the nodes use and the
+manual shows (docs/ros.md), and the brake demand latched, so that a subscriber that joins after
+the demand was sent still gets it."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
-import re
 import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 
 from rail_abs_controller.ros import qos_for
 from rail_abs_sim import topics
@@ -20,8 +20,7 @@ from rail_abs_sim.runner import EXIT_INTERRUPTED, EXIT_OK
 from support.graph_run import MID_RUN_DT, domain_of, start_graph, wait_for_sim_time
 from support.ros_env import REPO, isolated_env
 
-README = REPO / "README.md"
-ROW = re.compile(r"^\| `([^`]+)` \| [^|]+ \| [^|]+ \| ([^|]+) \|$", re.MULTILINE)
+REFERENCE = REPO / "scripts" / "docs_reference.py"
 # joins the run's domain late, with a latched subscription, and prints the first demand it gets
 LATE_SUBSCRIBER = """
 import json, rclpy
@@ -50,22 +49,29 @@ print(json.dumps({"pressures": [m.pressure for m in got], "durability": durabili
 """
 
 
-def described(qos: QoSProfile) -> str:
-    """A QoS profile as the README's topic table puts it."""
-    reliability = {ReliabilityPolicy.RELIABLE: "reliable"}[qos.reliability]
-    assert qos.history == HistoryPolicy.KEEP_LAST
-    durability = {
-        DurabilityPolicy.VOLATILE: "volatile",
-        DurabilityPolicy.TRANSIENT_LOCAL: "transient-local",
-    }[qos.durability]
-    return f"{reliability}, keep-last {qos.depth}, {durability}"
+def reference_script():
+    """scripts/docs_reference.py as a module."""
+    spec = importlib.util.spec_from_file_location("docs_reference", REFERENCE)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def test_the_readme_table_shows_the_qos_every_node_uses():
-    rows = {topic: text.replace("*", "").strip() for topic, text in ROW.findall(README.read_text())}
-    assert set(rows) == set(topics.TYPES)
-    for topic in topics.TYPES:
-        assert rows[topic] == described(qos_for(topic)), topic
+def test_the_ros_reference_shows_the_qos_every_node_uses():
+    """docs/ros.md's tables are the code's (scripts/docs_reference.py --check), and a page
+    whose QoS row differs is found stale."""
+    check = subprocess.run([sys.executable, str(REFERENCE), "--check"], capture_output=True,
+                           text=True, check=False)  # fmt: skip
+    assert check.returncode == 0, check.stderr
+    script = reference_script()
+    page = script.PAGE.read_text()
+    row = (
+        "| `rail/brake/demand` | rail_abs_msgs/BrakeDemand | driver | "
+        "reliable, keep-last 10000, **transient-local** |"
+    )
+    assert row in page
+    assert script.rendered(page.replace(row, row.replace("transient-local", "volatile"))) == page
     assert qos_for(topics.DEMAND).durability == DurabilityPolicy.TRANSIENT_LOCAL
 
 

@@ -1,4 +1,4 @@
-"""The topic contract (README, "ROS 2 nodes"): names, relative so that a namespace separates
+"""The topic contract (docs/ros.md): names, relative so that a namespace separates
 runs, and types."""
 
 from __future__ import annotations
@@ -27,6 +27,14 @@ TYPES: dict[str, str] = {
 
 # Topics the plant publishes; SimStatus reports a published count for each.
 PLANT_TOPICS = (CLOCK, TRUTH, SENSORS, BRAKE_STATUS, SIM_STATUS, TIMING)
+
+# The node of the graph that publishes each topic (docs/ros.md)
+PUBLISHER: dict[str, str] = {
+    **dict.fromkeys(PLANT_TOPICS, "plant"),
+    DEMAND: "driver",
+    COMMAND: "controller",
+    ABS_STATUS: "controller",
+}
 
 
 def resolved(topic: str, namespace: str = "/") -> str:
