@@ -11,11 +11,13 @@ theme:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
-  - Scenarios, vehicles and the model: model.md
+  - Scenarios and runs: scenarios.md
+  - The model: model.md
   - Controllers: controllers.md
   - The test programme: wsp_test.md
   - Sweeps: sweeps.md
   - Bags and their analysis: analysis.md
+  - Live view and Foxglove: live-view.md
   - ROS reference: ros.md
   - What happens when things go wrong: failures.md
   - Benchmarks: benchmarks.md

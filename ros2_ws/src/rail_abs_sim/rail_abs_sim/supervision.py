@@ -1,7 +1,7 @@
 """The brake unit's safety supervision, as the plant emulates it. Plain Python, no rclpy.
 
-Between the controller and the valves sit three rules (docs/model.md §7; the README, "What
-happens when"):
+Between the controller and the valves sit three rules (docs/model.md §7; docs/failures.md,
+the manual's "What happens when things go wrong"):
 
 - **Bad commands.** A command that no valve can carry out is *refused*: NaN or inf, a negative
   pressure, the wrong number of axles, or a valve mode other than apply, hold and vent. Every
