@@ -25,7 +25,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -42,6 +42,7 @@ from rail_abs_sim.model.scenario import (
 )
 from rail_abs_sim.model.scenario_yaml import parse, read_text
 
+T = TypeVar("T")
 CONTROLLERS_AXIS = ("controller", "controller.name")  # what the controllers key sets
 
 
@@ -228,9 +229,27 @@ def _seeds(value: object) -> list[int | None]:
     return seeds
 
 
-class Grid(Sequence[tuple[Any, ...]]):
+class MadeWhenAsked(Sequence[T]):
+    """A sequence whose items are made when asked for (make(i)), never held together."""
+
+    item = "item"  # what an item is called in an IndexError
+
+    def make(self, i: int) -> T:
+        raise NotImplementedError
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"{self.item} {i} of {len(self)}")
+        return self.make(i % len(self))
+
+
+class Grid(MadeWhenAsked[tuple[Any, ...]]):
     """The factors' combinations in itertools.product's order (the last factor fastest), or the
     chosen ones of them, each made when asked for: a grid is never held whole."""
+
+    item = "combination"
 
     def __init__(self, values: tuple[tuple[Any, ...], ...], chosen: Sequence[int] | None = None):
         self.values, self.size = values, math.prod(len(v) for v in values)
@@ -239,12 +258,7 @@ class Grid(Sequence[tuple[Any, ...]]):
     def __len__(self) -> int:
         return self.size if self.chosen is None else len(self.chosen)
 
-    def __getitem__(self, i: Any) -> Any:
-        if isinstance(i, slice):
-            return [self[j] for j in range(*i.indices(len(self)))]
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"combination {i} of {len(self)}")
-        i %= len(self)
+    def make(self, i: int) -> tuple[Any, ...]:
         index = i if self.chosen is None else self.chosen[i]
         combination = []
         for values in reversed(self.values):
@@ -253,9 +267,11 @@ class Grid(Sequence[tuple[Any, ...]]):
         return tuple(reversed(combination))
 
 
-class Cases(Sequence[Case]):
+class Cases(MadeWhenAsked[Case]):
     """Every case of a sweep (the controllers, then the seeds, then the grid, the last fastest),
     each made from the base when asked for: the cases' documents are never held together."""
+
+    item = "case"
 
     def __init__(
         self,
@@ -271,12 +287,7 @@ class Cases(Sequence[Case]):
     def __len__(self) -> int:
         return len(self.controllers) * len(self.seeds) * len(self.grid)
 
-    def __getitem__(self, i: Any) -> Any:
-        if isinstance(i, slice):
-            return [self[j] for j in range(*i.indices(len(self)))]
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"case {i} of {len(self)}")
-        i %= len(self)
+    def make(self, i: int) -> Case:
         rest, at_grid = divmod(i, len(self.grid))
         at_controller, at_seed = divmod(rest, len(self.seeds))
         factors = dict(zip(self.paths, self.grid[at_grid], strict=True))
