@@ -33,7 +33,8 @@ AT_GATE = "rail-abs: imported, at the start gate"  # the node's line when it wai
 NODE_LOG_ENV = "RAIL_ABS_NODE_LOG"  # set by the runner: the node's log (ros.dump_file)
 
 
-def _interrupt(_signum: int, _frame: object) -> None:
+def raise_interrupt(_signum: int, _frame: object) -> None:
+    """A signal handler: the signal as KeyboardInterrupt."""
     raise KeyboardInterrupt
 
 
@@ -59,7 +60,7 @@ def start(
     def entry() -> int:
         try:
             for sig in STOP_SIGNALS:
-                signal.signal(sig, _interrupt)
+                signal.signal(sig, raise_interrupt)
             signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a pending one comes now
             main = getattr(importlib.import_module(module), function)
             if prepare is not None:

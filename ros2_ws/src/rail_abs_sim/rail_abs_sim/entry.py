@@ -8,13 +8,9 @@ import signal
 import sys
 from collections.abc import Callable
 
-from rail_abs_controller.entry import STOP_SIGNALS, start
+from rail_abs_controller.entry import STOP_SIGNALS, raise_interrupt, start
 
 EXIT_INTERRUPTED = 130
-
-
-def _interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
 
 
 def tool(prog: str, module: str) -> Callable[[], int]:
@@ -25,7 +21,7 @@ def tool(prog: str, module: str) -> Callable[[], int]:
     def entry() -> int:
         try:
             for sig in STOP_SIGNALS:
-                signal.signal(sig, _interrupt)
+                signal.signal(sig, raise_interrupt)
             main = importlib.import_module(module).main
         except KeyboardInterrupt:
             print(f"{prog}: interrupted while starting; nothing ran", file=sys.stderr)
