@@ -64,7 +64,7 @@ def start(
             signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # a pending one comes now
             main = getattr(importlib.import_module(module), function)
             if prepare is not None:
-                prepare()
+                prepared(prepare)
             if os.environ.get(START_GATE) and not pass_gate():
                 print("not started: the runner gave no ROS domain", file=sys.stderr, flush=True)
                 return 0
@@ -79,6 +79,22 @@ def start(
         exit_now(code)
 
     return entry
+
+
+def prepared(prepare: Callable[[], None]) -> None:
+    """Run prepare with SIGINT and SIGTERM noted, not raised, and raise KeyboardInterrupt after
+    it where one came: raised inside compiled code's callbacks (llvmlite's, as numba loads the
+    kernel), the KeyboardInterrupt is swallowed there, and the signal lost."""
+    came: list[int] = []
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, lambda signum, _frame: came.append(signum))
+    try:
+        prepare()
+    finally:
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, raise_interrupt)
+    if came:
+        raise KeyboardInterrupt
 
 
 def exit_now(code: int) -> NoReturn:
