@@ -33,7 +33,7 @@ def main() -> int:
             ["bash", ".ci/run"], cwd=clone, capture_output=True, text=True, check=False
         )
         wall = time.perf_counter() - start
-    found = PYTEST_TIME.findall(run.stdout)  # the parallel tier's, then the serial one's
+    found = PYTEST_TIME.findall(run.stdout)  # both tiers', then colcon test's
     pytest_wall = sum(float(f) for f in found) if found else float("nan")
     minutes = wall / 60.0
     print(f".ci/run on a fresh clone: {minutes:.1f} min (exit {run.returncode}); pytest "
@@ -43,7 +43,7 @@ def main() -> int:
     figures.add(".ci/run on a fresh clone: set-up from nothing, lint, types, every tier",
                 f"{minutes:.1f} min (exit {run.returncode})", f"<= {GOAL_MINUTES:g} min",
                 minutes <= GOAL_MINUTES and run.returncode == 0)  # fmt: skip
-    figures.add(f"... of which pytest ({len(found)} runs: in parallel, then the serial tests)",
+    figures.add(f"... of which pytest ({len(found)} runs: both tiers, and colcon test's)",
                 f"{pytest_wall / 60.0:.1f} min")  # fmt: skip
     figures.write(args.json)
     if run.returncode != 0:
