@@ -39,10 +39,13 @@ SUMMARY_METRICS = (
 )
 
 
-def write_run_report(run_dir: Path, scenario: Scenario, bag: BagData | None = None) -> str:
+def write_run_report(
+    run_dir: Path, scenario: Scenario, bag: BagData | None = None
+) -> tuple[str, list[str]]:
     """Read run_dir/bag (unless given); write summary.md, summary.json, speed_slip.png (the
     Figure-6-style plot: train and wheel speed, slip and the controller's own threshold, if it
-    reports one, against time), brake.png and adhesion.png; return the table."""
+    reports one, against time), brake.png and adhesion.png; return the table, and the faults that
+    the run ended before (not_reached)."""
 
     bag = read_bag(run_dir / "bag") if bag is None else bag
     threshold = reported_threshold(bag)  # the controller's own; None: it has none
@@ -54,7 +57,7 @@ def write_run_report(run_dir: Path, scenario: Scenario, bag: BagData | None = No
     record = {**report.to_dict(), "not_reached": missed}
     (run_dir / "summary.json").write_text(json.dumps(record, indent=2) + "\n")
     plot_runs([bag], [scenario.name], run_dir, thresholds=[threshold], prefix="")
-    return table
+    return table, missed
 
 
 def not_reached(scenario: Scenario, bag: BagData) -> list[str]:

@@ -486,13 +486,13 @@ def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
     # see REPORT_MODULES
     from rail_abs_sim.bag import BagReadError, read_bag  # noqa: PLC0415
     from rail_abs_sim.faults import add_to_summary, fallbacks  # noqa: PLC0415
-    from rail_abs_sim.run_report import not_reached, write_run_report  # noqa: PLC0415
+    from rail_abs_sim.run_report import write_run_report  # noqa: PLC0415
 
     try:
         bag = read_bag(run_dir / "bag")
     except BagReadError as exc:
         raise RunnerError(str(exc)) from exc
-    summary = write_run_report(run_dir, scenario, bag)
+    summary, not_reached = write_run_report(run_dir, scenario, bag)
     found = fallbacks(bag)
     add_to_summary(run_dir, found)
     print(summary, file=sys.stdout)
@@ -500,7 +500,7 @@ def report(graph: Graph, run_dir: Path, scenario: Scenario, allow_fallback: bool
         print(f"{label}: {run_dir / name}")
     for fallback in found:
         print(f"run_scenario: {fallback.line()}", file=sys.stderr)
-    for missed in not_reached(scenario, bag):
+    for missed in not_reached:
         print(f"run_scenario: not reached, {missed}", file=sys.stderr)
     for name in (n for n in graph.dead if n != "controller"):  # non-critical: the live view
         node = graph.node(name)
