@@ -304,10 +304,12 @@ def truncate(mcap: Path) -> None:
 
 
 def flip_a_bit_in_a_chunk(mcap: Path) -> None:
-    """One bit flipped in the middle of the largest chunk's compressed records."""
-    chunk = max((r for r in McapScan(mcap).raw() if r.opcode == CHUNK), key=lambda r: len(r.body))
+    """One bit flipped in the middle of each chunk's compressed records. In each: a reader
+    decompresses only the chunks that hold the topics it reads (the summary's chunk index),
+    and which topics the largest chunk holds depends on how the recorder's writes fell."""
     data = bytearray(mcap.read_bytes())
-    data[chunk.offset + 9 + len(chunk.body) // 2] ^= 0x08  # 9: opcode and length
+    for chunk in (r for r in McapScan(mcap).raw() if r.opcode == CHUNK):
+        data[chunk.offset + 9 + len(chunk.body) // 2] ^= 0x08  # 9: opcode and length
     mcap.write_bytes(bytes(data))
 
 
