@@ -25,9 +25,10 @@ import os
 import signal
 import sys
 from collections.abc import Callable
-from typing import NoReturn
+from typing import NoReturn, TypeVar
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+T = TypeVar("T")
 START_GATE = "RAIL_ABS_START_GATE"  # set by the runner: wait for the domain id on stdin
 AT_GATE = "rail-abs: imported, at the start gate"  # the node's line when it waits there
 NODE_LOG_ENV = "RAIL_ABS_NODE_LOG"  # set by the runner: the node's log (ros.dump_file)
@@ -81,20 +82,22 @@ def start(
     return entry
 
 
-def prepared(prepare: Callable[[], None]) -> None:
-    """Run prepare with SIGINT and SIGTERM noted, not raised, and raise KeyboardInterrupt after
-    it where one came: raised inside compiled code's callbacks (llvmlite's, as numba loads the
-    kernel), the KeyboardInterrupt is swallowed there, and the signal lost."""
+def prepared(prepare: Callable[[], T]) -> T:
+    """prepare(), run with SIGINT and SIGTERM noted, not raised, and KeyboardInterrupt raised
+    after it where one came. Raised inside compiled code, the KeyboardInterrupt is lost: in
+    llvmlite's callbacks (as numba loads the kernel) it is swallowed, and in a C extension's
+    initialisation (rclpy's, as it is imported) it becomes an ImportError."""
     came: list[int] = []
     for sig in STOP_SIGNALS:
         signal.signal(sig, lambda signum, _frame: came.append(signum))
     try:
-        prepare()
+        result = prepare()
     finally:
         for sig in STOP_SIGNALS:
             signal.signal(sig, raise_interrupt)
     if came:
         raise KeyboardInterrupt
+    return result
 
 
 def exit_now(code: int) -> NoReturn:

@@ -8,7 +8,7 @@ import signal
 import sys
 from collections.abc import Callable
 
-from rail_abs_controller.entry import STOP_SIGNALS, raise_interrupt, start
+from rail_abs_controller.entry import STOP_SIGNALS, prepared, raise_interrupt, start
 
 EXIT_INTERRUPTED = 130
 
@@ -22,7 +22,7 @@ def tool(prog: str, module: str) -> Callable[[], int]:
         try:
             for sig in STOP_SIGNALS:
                 signal.signal(sig, raise_interrupt)
-            main = importlib.import_module(module).main
+            main = prepared(lambda: importlib.import_module(module).main)
         except KeyboardInterrupt:
             print(f"{prog}: interrupted while starting; nothing ran", file=sys.stderr)
             return EXIT_INTERRUPTED
